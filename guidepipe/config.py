@@ -57,6 +57,7 @@ class AgentConfig:
     agents: list[str] = field(default_factory=lambda: ["baseline"])
     checkpoints: dict[str, str] = field(default_factory=dict)
     greedy: bool = True
+    temperature: float = 1.0  # sampling from pi^(1/T): below 1 sharpens the policy (not used when greedy)
     loop_breaking: bool = False
 
 
@@ -94,6 +95,7 @@ class ReprConfig:
     pixel_width: int = 100
     pixel_height: int = 75
     max_obstacles: int = 6
+    history: int = 0  # steps of motion history in the features (lidar, world, egocentric; 0: one frame)
 
 
 @dataclass

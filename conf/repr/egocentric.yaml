@@ -5,3 +5,4 @@ max_range: 133.33333333333334
 pixel_width: 100
 pixel_height: 75
 max_obstacles: 6
+history: 0  # steps of the players' past moves appended to the features (guidepipe/representations/history.py)

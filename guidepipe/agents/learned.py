@@ -6,7 +6,8 @@ exactly the features training saw. Passing ``expected`` (the metadata of the rep
 caller means to use) refuses a checkpoint trained on another representation.
 
 ``greedy=True`` takes the most probable action; otherwise actions are sampled with a seeded
-generator. ``loop_breaking=True`` samples only in games that revisit the same robot and human
+generator from ``pi^(1/temperature)`` (renormalised): temperature 1 is the policy itself, lower
+values sharpen it toward argmax while keeping the randomness that gets it out of dead ends. ``loop_breaking=True`` samples only in games that revisit the same robot and human
 positions within the last few steps (the paper's policy-loop failure), and acts greedily elsewhere.
 """
 
@@ -22,6 +23,7 @@ from guidepipe.algos.networks import make_policy
 from guidepipe.algos.trainer import pick_device
 from guidepipe.env.params import EnvParams, State
 from guidepipe.errors import GuidepipeError
+from guidepipe.representations.history import PastPositions
 
 LOOP_WINDOW = 12  # steps of position history kept per game for loop detection
 LOOP_REVISITS = 2  # revisits of the current positions within the window that count as a loop
@@ -39,13 +41,21 @@ class LearnedAgent:
         loop_breaking: bool = False,
         seed: int = 0,
         name: str = "learned",
+        temperature: float = 1.0,
     ) -> None:
+        if not temperature > 0:
+            raise GuidepipeError(
+                f"agent.temperature={temperature} must be > 0 (1 samples the policy as trained, lower "
+                "values sharpen it; agent.greedy=true takes the argmax)."
+            )
         self.device = pick_device(str(device)) if isinstance(device, str) else device
         self.policy = policy.to(self.device).eval()
         self.representation = representation
         self.greedy, self.loop_breaking, self.seed, self.name = greedy, loop_breaking, seed, name
+        self.temperature = float(temperature)
         self.rng = np.random.default_rng(seed)
         self.history: np.ndarray | None = None
+        self.past = PastPositions(representation.options.history)
 
     @classmethod
     def from_checkpoint(
@@ -57,6 +67,7 @@ class LearnedAgent:
         loop_breaking: bool = False,
         seed: int = 0,
         expected: dict | None = None,
+        temperature: float = 1.0,
     ) -> LearnedAgent:
         """Load ``best.pt``; with ``expected`` representation metadata, refuse a mismatch."""
         from guidepipe.representations import check_compatible, from_meta
@@ -78,23 +89,29 @@ class LearnedAgent:
         name = ckpt["model"]["name"]
         if ckpt["model"]["filter"] != "none":
             name = f"{name}-{ckpt['model']['critic_width']}"
-        return cls(policy, representation, device, greedy, loop_breaking, seed, name=name)
+        return cls(
+            policy, representation, device, greedy, loop_breaking, seed, name=name, temperature=temperature
+        )
 
     def reset(self, state: State) -> None:
         """Start of a suite: fresh sampling generator and empty loop history."""
         self.rng = np.random.default_rng(self.seed)
         self.history = None
+        self.past.reset(state)
 
     @torch.no_grad()
     def probabilities(self, state: State) -> np.ndarray:
-        """pi(.|s) for every game of the batch, (B, 5)."""
-        obs = torch.from_numpy(np.ascontiguousarray(self.representation(state))).to(self.device)
+        """pi(.|s) for every game of the batch, (B, 5), given the positions seen at earlier steps."""
+        features = self.representation(state, self.past.get(state) if self.past.history else None)
+        obs = torch.from_numpy(np.ascontiguousarray(features)).to(self.device)
         return torch.softmax(self.policy(obs), dim=1).cpu().numpy().astype(np.float64)
 
     def act(self, state: State) -> np.ndarray:
+        """One action per game; called once per env step (the motion history advances here)."""
         probs = self.probabilities(state)
+        self.past.push(state)
         greedy = probs.argmax(axis=1)
-        sampled = _sample(probs, self.rng)
+        sampled = _sample(sharpen(probs, self.temperature), self.rng)
         if not self.greedy:
             return sampled
         if self.loop_breaking:
@@ -109,6 +126,15 @@ class LearnedAgent:
         seen = np.all(np.abs(self.history - pos[:, None, :]) < 1e-6, axis=2).sum(axis=1)
         self.history = np.concatenate([self.history[:, 1:], pos[:, None, :]], axis=1)
         return seen >= LOOP_REVISITS
+
+
+def sharpen(probs: np.ndarray, temperature: float) -> np.ndarray:
+    """``probs ** (1 / temperature)`` renormalised per row (temperature 1: unchanged)."""
+    if temperature == 1.0:
+        return probs
+    logp = np.log(np.maximum(probs, 1e-300)) / temperature
+    p = np.exp(logp - logp.max(axis=1, keepdims=True))
+    return p / p.sum(axis=1, keepdims=True)
 
 
 def _sample(probs: np.ndarray, rng: np.random.Generator) -> np.ndarray:

@@ -6,7 +6,8 @@ with ``maps.sample_map`` and the human's noise comes from the same generator, gy
 ``self.np_random``, so ``reset(seed=s)`` fixes the whole episode for a fixed action sequence.
 
 Observations come from ``guidepipe.representations.build`` (any ``repr`` name: world, egocentric,
-pixel, lidar), the same code that makes the training features. Float observations get the bounds
+pixel, lidar), the same code that makes the training features; ``history=k`` adds the human's
+last k moves (``repr.history``), remembered by the env across steps. Float observations get the bounds
 a representation declares (``low``/``high`` attributes) or +-inf; integer ones their dtype's range.
 This module is the shell around the pure simulator: it is the only file of ``env/`` that imports
 gymnasium or other parts of the package (lazily, so the simulator stays import-light).
@@ -53,12 +54,12 @@ def make_params(env: str = "paper", **overrides: Any) -> EnvParams:
     return replace(EnvParams(), **values)
 
 
-def _representation(name: str, params: EnvParams):
+def _representation(name: str, params: EnvParams, history: int = 0):
     """``guidepipe.representations.build`` for ``name`` with the default options (conf/repr/)."""
     from guidepipe.representations import build
     from guidepipe.representations.base import Options
 
-    return build({"name": name, **asdict(Options())}, params)
+    return build({"name": name, **asdict(Options()), "history": history}, params)
 
 
 def _observation_space(rep) -> spaces.Box:
@@ -82,6 +83,7 @@ class GuideLeashEnv(gymnasium.Env):
         env: str = "paper",
         n_obstacles: int | None = None,
         render_mode: str | None = None,
+        history: int = 0,
         **overrides: Any,
     ):
         if render_mode not in (None, *self.metadata["render_modes"]):
@@ -89,7 +91,10 @@ class GuideLeashEnv(gymnasium.Env):
         self.params = make_params(env, **overrides)
         self.n_obstacles = self.params.n_obstacles if n_obstacles is None else int(n_obstacles)
         self.render_mode = render_mode
-        self.representation = _representation(repr, self.params)
+        self.representation = _representation(repr, self.params, history)
+        from guidepipe.representations.history import PastPositions
+
+        self.past = PastPositions(history)
         self.observation_space = _observation_space(self.representation)
         self.action_space = spaces.Discrete(N_ACTIONS)
         self.state: State | None = None
@@ -109,6 +114,7 @@ class GuideLeashEnv(gymnasium.Env):
         mask = np.zeros((1, k), dtype=bool)
         mask[0, : len(obstacles)] = True
         self.state = core.reset(start[None], goal[None], rects, mask)
+        self.past.reset(self.state)
         return self._obs(), self._info({})
 
     def step(self, action):
@@ -117,6 +123,7 @@ class GuideLeashEnv(gymnasium.Env):
         action = np.array([int(action)], dtype=np.int64)
         if not 0 <= action[0] < N_ACTIONS:
             raise ValueError(f"action {int(action[0])} is outside Discrete({N_ACTIONS}).")
+        self.past.push(self.state)  # the state this step leaves is the newest past
         self.state, reward, terminated, truncated, info = core.step(
             self.params, self.state, action, self.np_random
         )
@@ -130,7 +137,8 @@ class GuideLeashEnv(gymnasium.Env):
         return render(self.params, self.state, index=0)
 
     def _obs(self) -> np.ndarray:
-        return np.asarray(self.representation(self.state)[0], dtype=self.observation_space.dtype)
+        past = self.past.get(self.state) if self.past.history else None
+        return np.asarray(self.representation(self.state, past)[0], dtype=self.observation_space.dtype)
 
     def _info(self, info: dict) -> dict:
         out = {key: bool(info[key][0]) if key in info else False for key in INFO_KEYS}

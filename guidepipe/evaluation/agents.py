@@ -62,6 +62,7 @@ def build_agents(cfg: DictConfig, params: EnvParams) -> dict:
                 params,
                 device=cfg.train.device,
                 greedy=cfg.agent.greedy,
+                temperature=cfg.agent.temperature,
                 loop_breaking=cfg.agent.loop_breaking,
                 seed=cfg.evaluate.seed,
             )

@@ -16,8 +16,12 @@ import numpy as np
 
 from guidepipe.env.params import EnvParams, State
 from guidepipe.errors import GuidepipeError
+from guidepipe.representations.history import COLUMNS, FEATURES_PER_STEP, motion_features
 
 SCHEMA_VERSION = 2  # 2: lidar rays see through the goal / human disc they start in
+
+
+OPTIONAL = ("history",)  # options newer than some stored metadata: missing means the default
 
 
 @dataclass(frozen=True)
@@ -29,6 +33,7 @@ class Options:
     pixel_width: int = 100
     pixel_height: int = 75
     max_obstacles: int = 6
+    history: int = 0  # steps of motion history appended to the features (guidepipe.representations.history)
 
     @classmethod
     def from_cfg(cls, cfg_like: Any) -> Options:
@@ -36,6 +41,8 @@ class Options:
         values = {}
         for f in fields(cls):
             value = cfg_like.get(f.name) if isinstance(cfg_like, dict) else getattr(cfg_like, f.name, None)
+            if value is None and f.name in OPTIONAL:
+                value = f.default
             if value is None:
                 raise GuidepipeError(
                     f"repr.{f.name} is missing from the representation config; set it (default {f.default})."
@@ -55,12 +62,13 @@ class Options:
             "pixel_width": self.pixel_width >= 1,
             "pixel_height": self.pixel_height >= 1,
             "max_obstacles": self.max_obstacles >= 0,
+            "history": self.history >= 0,
         }
         for key, ok in checks.items():
             if not ok:
                 raise GuidepipeError(
                     f"repr.{key}={getattr(self, key)!r} is out of range: n_rays, pixel_width and "
-                    "pixel_height must be >= 1, max_range > 0 and max_obstacles >= 0."
+                    "pixel_height must be >= 1, max_range > 0, max_obstacles >= 0 and history >= 0."
                 )
 
 
@@ -73,6 +81,7 @@ class Geometry:
     radius: float
     goal_radius: float
     leash: float
+    step_size: float = 2.0
 
     @classmethod
     def from_params(cls, params: EnvParams) -> Geometry:
@@ -97,16 +106,43 @@ class Representation:
         self.options = options
         self.geometry = geometry
         self._setup()
+        if options.history and len(self.frame_shape()) != 1:
+            raise GuidepipeError(
+                f"repr.history={options.history} needs flat features, but {self.name} features have shape "
+                f"{self.frame_shape()}; use repr.history=0 with {self.name}, or a flat repr (lidar, world, egocentric)."
+            )
 
     def _setup(self) -> None:
         """Precompute constants (ray directions, pixel grids)."""
 
-    @property
-    def shape(self) -> tuple[int, ...]:
+    def frame_shape(self) -> tuple[int, ...]:
+        """Shape of the features of one frame (without the motion history)."""
         raise NotImplementedError
 
-    def __call__(self, state: State) -> np.ndarray:
+    def frame_features(self, state: State) -> np.ndarray:
+        """Features of the current frame, ``(B, *frame_shape())``."""
         raise NotImplementedError
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        own = self.frame_shape()
+        return (own[0] + FEATURES_PER_STEP * self.options.history,) if self.options.history else own
+
+    def __call__(self, state: State, past: np.ndarray | None = None) -> np.ndarray:
+        """Features of ``state``; with ``repr.history > 0`` also the moves since ``past`` (B, history, 4)
+        positions, oldest first (guidepipe.representations.history)."""
+        own = self.frame_features(state)
+        if not self.options.history:
+            return own
+        if past is None or np.shape(past) != (state.batch_size, self.options.history, COLUMNS):
+            raise GuidepipeError(
+                f"the {self.name} representation has repr.history={self.options.history} and needs the past "
+                f"positions, shape ({state.batch_size}, {self.options.history}, {COLUMNS}); got "
+                f"{None if past is None else np.shape(past)}. Keep them with "
+                "guidepipe.representations.history.PastPositions."
+            )
+        motion = motion_features(state, past, self.geometry.step_size)
+        return np.concatenate([own, motion.astype(own.dtype)], axis=1)
 
     def meta(self) -> dict:
         """JSON-serialisable description, enough for ``from_meta`` to rebuild this representation."""
@@ -117,12 +153,17 @@ class Representation:
             "dtype": np.dtype(self.dtype).name,
             "options": asdict(self.options),
             "uses": list(self.uses),
-            "geometry": {key: getattr(self.geometry, key) for key in self.geometry_fields},
+            "geometry": {
+                key: getattr(self.geometry, key) for key in self.geometry_fields + self._history_fields()
+            },
             "layout": self.layout,
         }
 
+    def _history_fields(self) -> tuple[str, ...]:
+        return ("step_size",) if self.options.history else ()
+
     def __repr__(self) -> str:
-        used = ", ".join(f"{key}={getattr(self.options, key)}" for key in self.uses)
+        used = ", ".join(f"{key}={getattr(self.options, key)}" for key in (*self.uses, "history"))
         return f"{type(self).__name__}({used}) -> {self.shape} {np.dtype(self.dtype).name}"
 
 

@@ -24,11 +24,10 @@ class Egocentric(Representation):
         "slot mask; |robot - human| / leash"
     )
 
-    @property
-    def shape(self) -> tuple[int, ...]:
+    def frame_shape(self) -> tuple[int, ...]:
         return (5 + 5 * self.options.max_obstacles,)
 
-    def __call__(self, state: State) -> np.ndarray:
+    def frame_features(self, state: State) -> np.ndarray:
         size = np.array([self.geometry.width, self.geometry.height])
         robot = np.asarray(state.robot, dtype=np.float64)
         human = np.asarray(state.human, dtype=np.float64)

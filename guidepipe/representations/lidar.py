@@ -70,11 +70,10 @@ class Lidar(Representation):
             for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)
         ]
 
-    @property
-    def shape(self) -> tuple[int, ...]:
+    def frame_shape(self) -> tuple[int, ...]:
         return (3 * self.options.n_rays + 2,)
 
-    def __call__(self, state: State) -> np.ndarray:
+    def frame_features(self, state: State) -> np.ndarray:
         robot = np.asarray(state.robot, dtype=np.float64)
         human = np.asarray(state.human, dtype=np.float64)
         goal = np.asarray(state.goal, dtype=np.float64)

@@ -24,11 +24,10 @@ class Pixel(Representation):
     def _setup(self) -> None:
         self._params = self.geometry.env_params()
 
-    @property
-    def shape(self) -> tuple[int, ...]:
+    def frame_shape(self) -> tuple[int, ...]:
         return (3, self.options.pixel_height, self.options.pixel_width)
 
-    def __call__(self, state: State) -> np.ndarray:
+    def frame_features(self, state: State) -> np.ndarray:
         labels = render_labels(self._params, state, self.options.pixel_width, self.options.pixel_height)
         # The palette lookup channel by channel writes channels-first directly (same pixels as render_batch).
         return np.stack([np.take(PALETTE[:, c], labels) for c in range(3)], axis=1)

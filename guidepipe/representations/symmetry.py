@@ -19,29 +19,31 @@ SWAP_X = np.array([RIGHT, LEFT, UP, DOWN, STAY])
 SWAP_Y = np.array([LEFT, RIGHT, DOWN, UP, STAY])
 
 
-def lidar_symmetries(n_rays: int) -> list[Symmetry]:
-    """Identity, left-right, top-bottom and both mirrors of the lidar features (3 channels + offset).
+def lidar_symmetries(n_rays: int, history: int = 0) -> list[Symmetry]:
+    """Identity, left-right, top-bottom and both mirrors of the lidar features (3 channels + offset,
+    then ``history`` steps of the human's moves, dx dy per step).
 
     Ray k points at angle 2 pi k / n. A left-right mirror sends angle a to pi - a (ray n/2 - k),
-    a top-bottom mirror sends a to -a (ray n - k). Left-right needs an even ray count.
+    a top-bottom mirror sends a to -a (ray n - k). Left-right needs an even ray count. Mirrors
+    flip the sign of every x (or y) offset and move.
     """
     k = np.arange(n_rays)
     ray_maps = {"id": k, "y": (-k) % n_rays}
     if n_rays % 2 == 0:
         ray_maps["x"] = (n_rays // 2 - k) % n_rays
         ray_maps["xy"] = (n_rays // 2 + k) % n_rays
+    vectors = 3 * n_rays + np.arange(0, 2 + 2 * history, 2)  # x index of the offset and of each move
+    size = 3 * n_rays + 2 + 2 * history
     out = []
     for name, rays in ray_maps.items():
-        index = np.concatenate(
-            [rays + c * n_rays for c in range(3)] + [np.array([3 * n_rays, 3 * n_rays + 1])]
-        )
-        sign = np.ones(3 * n_rays + 2, dtype=np.float32)
+        index = np.concatenate([rays + c * n_rays for c in range(3)] + [np.arange(3 * n_rays, size)])
+        sign = np.ones(size, dtype=np.float32)
         actions = np.arange(5)
         if "x" in name:
-            sign[3 * n_rays] = -1.0
+            sign[vectors] = -1.0
             actions = SWAP_X[actions]
         if "y" in name:
-            sign[3 * n_rays + 1] = -1.0
+            sign[vectors + 1] = -1.0
             actions = SWAP_Y[actions]
         out.append((index, sign, actions))
     return out
@@ -50,5 +52,6 @@ def lidar_symmetries(n_rays: int) -> list[Symmetry]:
 def symmetries(meta: dict) -> list[Symmetry] | None:
     """The mirror symmetries of a representation described by its ``meta()``, or None if not known."""
     if meta.get("name") == "lidar":
-        return lidar_symmetries(int(meta["options"]["n_rays"]))
+        options = meta["options"]
+        return lidar_symmetries(int(options["n_rays"]), int(options.get("history", 0)))
     return None

@@ -20,11 +20,10 @@ class World(Representation):
     geometry_fields = ("width", "height")
     layout = "robot xy, human xy, goal xy, obstacles (x, y, w, h) per slot, slot mask; / (width, height)"
 
-    @property
-    def shape(self) -> tuple[int, ...]:
+    def frame_shape(self) -> tuple[int, ...]:
         return (6 + 5 * self.options.max_obstacles,)
 
-    def __call__(self, state: State) -> np.ndarray:
+    def frame_features(self, state: State) -> np.ndarray:
         size = np.array([self.geometry.width, self.geometry.height])
         rects, mask = pack_obstacles(state, self.options.max_obstacles)
         batch = rects.shape[0]

@@ -103,6 +103,7 @@ def _cache_dir(cfg: DictConfig, agents: dict) -> Path:
     sections["agent"] = {
         "names": list(agents),
         "greedy": cfg.agent.greedy,
+        "temperature": cfg.agent.temperature,
         "loop_breaking": cfg.agent.loop_breaking,
     }
     sections["checkpoints"] = {}

@@ -27,6 +27,7 @@ from guidepipe.data.processed import write_processed
 from guidepipe.data.raw import RawDataset, maps_arrays, read_manifest, read_raw
 from guidepipe.data.transitions import build_transitions
 from guidepipe.errors import GuidepipeError
+from guidepipe.representations.history import past_from_frames
 from guidepipe.stages.collect import raw_sections
 from guidepipe.tracking import Tracker, flatten
 
@@ -50,9 +51,18 @@ def load_raw(cfg: DictConfig) -> RawDataset:
 
 
 def obs_chunks(
-    rep, frames: pd.DataFrame, maps: pd.DataFrame, progress: Progress | None = None
+    rep,
+    frames: pd.DataFrame,
+    maps: pd.DataFrame,
+    progress: Progress | None = None,
+    past: np.ndarray | None = None,
 ) -> Iterator[np.ndarray]:
-    """The representation of every frame's state, ``CHUNK`` frames at a time, in frame order."""
+    """The representation of every frame's state, ``CHUNK`` frames at a time, in frame order.
+
+    ``past`` (N, history, 4) holds each frame's past positions when the representation has motion
+    history (``repr.history > 0``); it comes from the recording before idle removal, as a live
+    agent remembers every step it took.
+    """
     episode, goal, obstacles, mask = maps_arrays(maps)
     row_of = pd.Series(np.arange(len(episode)), index=episode)
     rows = row_of.loc[frames["episode"].to_numpy()].to_numpy()
@@ -63,7 +73,7 @@ def obs_chunks(
         s = slice(a, a + CHUNK)
         r = rows[s]
         state = representations.states_from_arrays(robot[s], human[s], goal[r], obstacles[r], mask[r])
-        yield np.asarray(rep(state), dtype=rep.dtype)
+        yield np.asarray(rep(state, None if past is None else past[s]), dtype=rep.dtype)
         if progress:
             progress.update(task, advance=len(r))
 
@@ -89,7 +99,17 @@ def build(cfg: DictConfig, raw: RawDataset, target, console: Console) -> dict:
     params = env_params(cfg.collect_env, cfg.human)
     rep = representations.build(cfg.repr, params)
     frames = raw.frames.sort_values(["episode", "t"], kind="stable").reset_index(drop=True)
+    frames["_row"] = np.arange(len(frames))
     kept, removed = remove_idle(frames) if cfg.preprocess.remove_idle else (frames, 0)
+    kept_rows = kept.pop("_row").to_numpy()
+    past = None
+    if rep.options.history:
+        past = past_from_frames(
+            frames["episode"].to_numpy(),
+            frames[["robot_x", "robot_y"]].to_numpy(np.float64),
+            frames[["human_x", "human_y"]].to_numpy(np.float64),
+            rep.options.history,
+        )[kept_rows]
     if len(kept) == 0:
         raise GuidepipeError(
             f"{raw.path}: no frames are left after removing idle frames; collect more games."
@@ -113,7 +133,7 @@ def build(cfg: DictConfig, raw: RawDataset, target, console: Console) -> dict:
     }
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, console=console, transient=True) as progress:
-        chunks = obs_chunks(rep, kept, raw.maps, progress)
+        chunks = obs_chunks(rep, kept, raw.maps, progress, past)
         return write_processed(target, chunks, tuple(rep.shape), np.dtype(rep.dtype).name, table, meta)
 
 

@@ -142,3 +142,35 @@ def test_interrupted_preprocess_leaves_nothing_complete(pre_cfg, monkeypatch):
     monkeypatch.undo()
     assert not preprocess.run(cfg, NullTracker())["reused"]  # the next run does the work
     assert len(load_processed(cfg).transitions) > 0
+
+
+def test_preprocess_history_equals_a_live_agents_memory(pre_cfg):
+    """With repr.history the stored features of every kept frame equal what an agent that saw
+    every step (idle ones too) computes online with its PastPositions buffer."""
+    from guidepipe import representations
+    from guidepipe.config import env_params
+    from guidepipe.data.raw import maps_arrays
+    from guidepipe.representations.history import PastPositions
+
+    cfg = pre_cfg("repr=egocentric", "repr.history=3")
+    preprocess.run(cfg, NullTracker())
+    ds = load_processed(cfg)
+    raw = read_raw(keys.raw_dir(cfg))
+    frames = raw.frames[raw.frames.episode == 1].sort_values("t")
+    assert idle_mask(frames).any()  # the buffer must also advance over removed frames
+    _, goal, obstacles, mask = maps_arrays(raw.maps)
+    rep = representations.build(cfg.repr, env_params(cfg.collect_env, cfg.human))
+    buffer = PastPositions(3)
+    online = {}
+    for i, (_, f) in enumerate(frames.iterrows()):
+        state = representations.states_from_arrays(
+            [[f.robot_x, f.robot_y]], [[f.human_x, f.human_y]], goal[[1]], obstacles[[1]], mask[[1]]
+        )
+        if i == 0:
+            buffer.reset(state)
+        online[int(f.t)] = rep(state, buffer.get(state))[0]
+        buffer.push(state)
+    rows = np.flatnonzero(ds.transitions.episode.to_numpy() == 1)
+    assert len(rows) < len(frames)
+    for row in rows:
+        np.testing.assert_array_equal(ds.obs[row], online[int(ds.transitions.t.iloc[row])])

@@ -22,7 +22,10 @@ from guidepipe.representations import NAMES
 CONF = Path(__file__).resolve().parents[2] / "conf"
 
 
-@pytest.mark.parametrize("kwargs", [{}, {"env": "recordings"}, {"n_obstacles": 0}, {"max_steps": 20}])
+@pytest.mark.parametrize(
+    "kwargs",
+    [{}, {"env": "recordings"}, {"n_obstacles": 0}, {"max_steps": 20}, {"repr": "lidar", "history": 2}],
+)
 def test_check_env_passes(kwargs):
     check_env(gymnasium.make(ENV_ID, **kwargs).unwrapped)
 
@@ -145,3 +148,14 @@ def test_rgb_array_render():
     plain = gymnasium.make(ENV_ID)
     plain.reset(seed=0)
     assert plain.render() is None  # no render_mode: nothing drawn
+
+
+def test_history_observation_shows_the_humans_last_move():
+    env = GuideLeashEnv(repr="egocentric", history=2, n_obstacles=0)
+    obs, _ = env.reset(seed=3)
+    assert not obs[-4:].any()  # nothing moved before the first step
+    before = env.state.human.copy()
+    obs, *_ = env.step(4)
+    moved = (env.state.human - before)[0] / env.params.step_size
+    np.testing.assert_allclose(obs[-4:-2], moved)
+    np.testing.assert_allclose(obs[-2:], 0.0)

@@ -1,0 +1,35 @@
+"""The learned agent's action choice: temperature sharpening, refusals."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from guidepipe.agents.learned import LearnedAgent, _sample, sharpen
+from guidepipe.algos.networks import make_policy
+from guidepipe.config import ReprConfig
+from guidepipe.env.params import EnvParams
+from guidepipe.errors import GuidepipeError
+from guidepipe.representations import build
+
+
+def test_sharpen_is_the_renormalised_power():
+    probs = np.array([[0.5, 0.3, 0.1, 0.1, 0.0]])
+    np.testing.assert_allclose(sharpen(probs, 0.5), [[0.25, 0.09, 0.01, 0.01, 0.0]] / np.float64(0.36))
+    np.testing.assert_array_equal(sharpen(probs, 1.0), probs)
+    assert sharpen(probs, 0.01).argmax() == 0 and sharpen(probs, 0.01)[0, 0] > 0.999
+
+
+def test_lower_temperature_samples_the_mode_more_often():
+    probs = np.tile([[0.4, 0.3, 0.1, 0.1, 0.1]], (20000, 1))
+    rng = np.random.default_rng(0)
+    plain = np.mean(_sample(probs, rng) == 0)
+    sharp = np.mean(_sample(sharpen(probs, 0.5), rng) == 0)
+    assert abs(plain - 0.4) < 0.02 and abs(sharp - 0.16 / 0.28) < 0.02
+
+
+def test_temperature_must_be_positive():
+    params = EnvParams()
+    rep = build(ReprConfig(name="world"), params)
+    with pytest.raises(GuidepipeError, match="agent.temperature=0"):
+        LearnedAgent(make_policy(rep.shape, [8]), rep, temperature=0.0)
