@@ -2,7 +2,7 @@
 defaults:
   - guidepipe_schema
   - env: paper
-  - env@collect_env: recordings
+  - env@collect_env: paper
   - human: epsilon_follow
   - agent: default
   - collect: scripted

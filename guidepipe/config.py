@@ -96,6 +96,7 @@ class ReprConfig:
     pixel_height: int = 75
     max_obstacles: int = 6
     history: int = 0  # steps of motion history in the features (lidar, world, egocentric; 0: one frame)
+    human_clearance: bool = False  # the human's free run along each axis appended (lidar, world, egocentric)
 
 
 @dataclass
@@ -122,9 +123,10 @@ class ModelConfig:
 class TrainConfig:
     epochs: int = 25
     batch_size: int = 256
-    lr: float = 1e-3
+    lr: float = 3e-4
+    ema: float = 0.998  # validate, keep and play a Polyak average of the policy weights (0: the last weights)
     weight_decay: float = 0.0
-    patience: int = 5
+    patience: int = 8
     seed: int = 0
     device: str = "auto"
     threads: int = 0  # torch CPU threads for training; 0: every core this process may use

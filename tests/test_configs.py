@@ -36,6 +36,11 @@ def test_presets_match_the_design():
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         cfg = compose("config", overrides=["stage=collect"])
+        imported = compose("config", overrides=["stage=collect", "collect=import"])
+        chosen = compose("config", overrides=["stage=collect", "collect=import", "env@collect_env=paper"])
     assert cfg.env.name == "paper" and cfg.env.goal_radius == 37.5
-    assert cfg.collect_env.name == "recordings" and cfg.collect_env.goal_radius == 12.5
-    assert cfg.collect_env.n_obstacles == 6 and cfg.human.epsilon == 0.12
+    # scripted games are played on the evaluation's rules; imported ones keep the recordings' rules
+    assert cfg.collect_env.name == "paper" and cfg.collect.obstacle_counts
+    assert imported.collect_env.name == "recordings" and imported.collect_env.goal_radius == 12.5
+    assert imported.collect_env.n_obstacles == 6 and cfg.human.epsilon == 0.12
+    assert chosen.collect_env.name == "paper"  # the command line still wins

@@ -1,4 +1,8 @@
 # Import recorded human-human games (format: ../shared/datasets/human-human-smallmap/README.md).
+defaults:
+  - override /env@_global_.collect_env: recordings  # the recordings were made on these rules (goal radius 12.5)
+  - _self_
+
 source: import
 name: human-human-smallmap
 games: 0

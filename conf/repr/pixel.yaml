@@ -6,3 +6,4 @@ pixel_width: 100
 pixel_height: 75
 max_obstacles: 6
 history: 0  # pixel features are images: no motion history
+human_clearance: false  # images: no appended features

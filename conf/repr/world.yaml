@@ -6,3 +6,4 @@ pixel_width: 100
 pixel_height: 75
 max_obstacles: 6
 history: 0  # steps of the players' past moves appended to the features (guidepipe/representations/history.py)
+human_clearance: false  # the human's free run left/right/up/down appended (guidepipe/representations/clearance.py)

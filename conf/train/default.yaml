@@ -1,8 +1,9 @@
 epochs: 25
 batch_size: 256
-lr: 0.001
+lr: 0.0003  # 1e-3 made early stopping pick underfit epochs: success varied 62-78% over seeds (README)
+ema: 0.998  # keep and play an average of the policy weights: validation accuracy jumped 47-70% between epochs without it (README)
 weight_decay: 0.0
-patience: 5
+patience: 8
 seed: 0
 device: auto
 threads: 0

@@ -110,6 +110,15 @@ class Trainer:
         self.obs_shape, self.obs_dtype = shape, str(data.obs.dtype)
         self.policy = make_policy(shape, list(model.hidden)).to(self.device)
         self.policy_opt = self._adam(self.policy, train.lr)
+        # The policy that is validated, kept and played: a Polyak average of the trained weights
+        # (train.ema), or the trained network itself when train.ema is 0.
+        self.ema = float(getattr(train, "ema", 0.0))
+        if not 0.0 <= self.ema < 1.0:
+            raise GuidepipeError(
+                f"train.ema={self.ema} must be in [0, 1) (0 turns averaging off; e.g. 0.999)."
+            )
+        self.averaged = copy.deepcopy(self.policy).requires_grad_(False) if self.ema else self.policy
+        self.updates = 0
         self.critic = self.target = self.critic_opt = None
         if model.filter != "none":
             self.critic = make_critic(shape, int(model.critic_width)).to(self.device)
@@ -202,6 +211,13 @@ class Trainer:
         self.policy_opt.zero_grad(set_to_none=True)
         loss.backward()
         self.policy_opt.step()
+        self.updates += 1
+        if self.ema:
+            # warm-up as in TF's ExponentialMovingAverage: short runs are not dominated by the initial weights
+            decay = min(self.ema, (1.0 + self.updates) / (10.0 + self.updates))
+            torch._foreach_lerp_(
+                list(self.averaged.parameters()), list(self.policy.parameters()), 1.0 - decay
+            )
         if weights is None:
             weights = torch.ones_like(self.rewards[idx])
         correct = (logits.detach().argmax(1) == actions).sum()
@@ -234,12 +250,12 @@ class Trainer:
 
     @torch.no_grad()
     def validate(self, chunk: int = 4096) -> dict:
-        self.policy.eval()
+        self.averaged.eval()
         idx = torch.from_numpy(self.val_idx).to(self.device)
         correct, nll = 0.0, 0.0
         for i in range(0, len(idx), chunk):
             rows = idx[i : i + chunk]
-            logits, actions = self.policy(self.obs[rows]), self.actions[rows]
+            logits, actions = self.averaged(self.obs[rows]), self.actions[rows]
             correct += float((logits.argmax(1) == actions).sum())
             nll += float(bc_loss(logits, actions)) * len(rows)
         return {"val_acc": correct / len(idx), "val_loss": nll / len(idx)}
@@ -261,7 +277,7 @@ class Trainer:
             metrics["epoch"] = self.epoch
             if metrics["val_acc"] > self.best_val_acc:
                 self.best_val_acc, self.best_epoch, self.bad_epochs = metrics["val_acc"], self.epoch, 0
-                self.best_policy = copy.deepcopy(self.policy.state_dict())
+                self.best_policy = copy.deepcopy(self.averaged.state_dict())
                 if self.critic is not None:
                     self.best_critic = copy.deepcopy(self.critic.state_dict())
                 atomic_save(self.checkpoint(best=True), run_dir / "best.pt")
@@ -299,6 +315,7 @@ class Trainer:
             "epoch": self.best_epoch if best else self.epoch,
             "best_val_acc": self.best_val_acc,
             "policy": self.best_policy if best else self.policy.state_dict(),
+            "averaged_policy": None if best or not self.ema else self.averaged.state_dict(),
             "critic": self.best_critic if best else (self.critic.state_dict() if self.critic else None),
         }  # fmt: skip
         if best:
@@ -309,7 +326,12 @@ class Trainer:
             "critic_opt": self.critic_opt.state_dict() if self.critic_opt is not None else None,
             "best_policy": self.best_policy,
             "best_critic": self.best_critic,
-            "state": {"best_epoch": self.best_epoch, "bad_epochs": self.bad_epochs, "stopped": self.stopped},
+            "state": {
+                "best_epoch": self.best_epoch,
+                "bad_epochs": self.bad_epochs,
+                "stopped": self.stopped,
+                "updates": self.updates,
+            },
             "history": self.history,
             "rng": {"torch": torch.get_rng_state(), "numpy": self.rng.bit_generator.state},
         }
@@ -326,6 +348,13 @@ class Trainer:
                 "Resume only the same configuration, or set train.resume=false to start afresh."
             )
         self.policy.load_state_dict(ckpt["policy"])
+        if self.ema:
+            if ckpt.get("averaged_policy") is None:
+                raise GuidepipeError(
+                    f"{path} was trained without train.ema, this run has train.ema={self.ema}; resume with the "
+                    "same train.ema, or set train.resume=false to start afresh."
+                )
+            self.averaged.load_state_dict(ckpt["averaged_policy"])
         self.policy_opt.load_state_dict(ckpt["policy_opt"])
         if self.critic is not None:
             self.critic.load_state_dict(ckpt["critic"])
@@ -339,6 +368,7 @@ class Trainer:
             state["bad_epochs"],
             state["stopped"],
         )
+        self.updates = int(state.get("updates", 0))
         self.history = list(ckpt["history"])
         torch.set_rng_state(ckpt["rng"]["torch"])
         self.rng.bit_generator.state = ckpt["rng"]["numpy"]

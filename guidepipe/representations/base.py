@@ -16,12 +16,17 @@ import numpy as np
 
 from guidepipe.env.params import EnvParams, State
 from guidepipe.errors import GuidepipeError
+from guidepipe.representations.clearance import N_FEATURES as CLEARANCE_FEATURES
+from guidepipe.representations.clearance import human_clearance
 from guidepipe.representations.history import COLUMNS, FEATURES_PER_STEP, motion_features
 
 SCHEMA_VERSION = 2  # 2: lidar rays see through the goal / human disc they start in
 
 
-OPTIONAL = ("history",)  # options newer than some stored metadata: missing means the default
+OPTIONAL = (
+    "history",
+    "human_clearance",
+)  # options newer than some stored metadata: missing means the default
 
 
 @dataclass(frozen=True)
@@ -34,6 +39,9 @@ class Options:
     pixel_height: int = 75
     max_obstacles: int = 6
     history: int = 0  # steps of motion history appended to the features (guidepipe.representations.history)
+    human_clearance: bool = (
+        False  # the human's free run along each axis (guidepipe.representations.clearance)
+    )
 
     @classmethod
     def from_cfg(cls, cfg_like: Any) -> Options:
@@ -48,7 +56,12 @@ class Options:
                     f"repr.{f.name} is missing from the representation config; set it (default {f.default})."
                 )
             try:
-                values[f.name] = int(value) if f.type == "int" else float(value)
+                if f.type == "bool":
+                    if not isinstance(value, bool | int | np.integer):
+                        raise TypeError
+                    values[f.name] = bool(value)
+                else:
+                    values[f.name] = int(value) if f.type == "int" else float(value)
             except (TypeError, ValueError):
                 raise GuidepipeError(f"repr.{f.name}={value!r} is not a number; give a {f.type}.") from None
         options = cls(**values)
@@ -82,6 +95,7 @@ class Geometry:
     goal_radius: float
     leash: float
     step_size: float = 2.0
+    wall_margin: float = 0.0
 
     @classmethod
     def from_params(cls, params: EnvParams) -> Geometry:
@@ -106,10 +120,11 @@ class Representation:
         self.options = options
         self.geometry = geometry
         self._setup()
-        if options.history and len(self.frame_shape()) != 1:
+        if (options.history or options.human_clearance) and len(self.frame_shape()) != 1:
             raise GuidepipeError(
-                f"repr.history={options.history} needs flat features, but {self.name} features have shape "
-                f"{self.frame_shape()}; use repr.history=0 with {self.name}, or a flat repr (lidar, world, egocentric)."
+                f"repr.history={options.history} / repr.human_clearance={options.human_clearance} need flat "
+                f"features, but {self.name} features have shape {self.frame_shape()}; set both off with "
+                f"{self.name} (history=0, human_clearance=false), or use a flat repr (lidar, world, egocentric)."
             )
 
     def _setup(self) -> None:
@@ -124,16 +139,26 @@ class Representation:
         raise NotImplementedError
 
     @property
+    def extras(self) -> int:
+        """Number of features appended to the frame's own: human clearance, then motion history."""
+        return CLEARANCE_FEATURES * self.options.human_clearance + FEATURES_PER_STEP * self.options.history
+
+    @property
     def shape(self) -> tuple[int, ...]:
         own = self.frame_shape()
-        return (own[0] + FEATURES_PER_STEP * self.options.history,) if self.options.history else own
+        return (own[0] + self.extras,) if self.extras else own
 
     def __call__(self, state: State, past: np.ndarray | None = None) -> np.ndarray:
         """Features of ``state``; with ``repr.history > 0`` also the moves since ``past`` (B, history, 4)
         positions, oldest first (guidepipe.representations.history)."""
         own = self.frame_features(state)
+        parts = [own]
+        if self.options.human_clearance:
+            g, o = self.geometry, self.options
+            clearance = human_clearance(state, g.radius, g.wall_margin, g.width, g.height, o.max_range)
+            parts.append(clearance.astype(own.dtype))
         if not self.options.history:
-            return own
+            return np.concatenate(parts, axis=1) if len(parts) > 1 else own
         if past is None or np.shape(past) != (state.batch_size, self.options.history, COLUMNS):
             raise GuidepipeError(
                 f"the {self.name} representation has repr.history={self.options.history} and needs the past "
@@ -142,7 +167,7 @@ class Representation:
                 "guidepipe.representations.history.PastPositions."
             )
         motion = motion_features(state, past, self.geometry.step_size)
-        return np.concatenate([own, motion.astype(own.dtype)], axis=1)
+        return np.concatenate([*parts, motion.astype(own.dtype)], axis=1)
 
     def meta(self) -> dict:
         """JSON-serialisable description, enough for ``from_meta`` to rebuild this representation."""
@@ -160,10 +185,14 @@ class Representation:
         }
 
     def _history_fields(self) -> tuple[str, ...]:
-        return ("step_size",) if self.options.history else ()
+        extra = ("radius", "wall_margin", "width", "height") if self.options.human_clearance else ()
+        extra += ("step_size",) if self.options.history else ()
+        return tuple(k for k in extra if k not in self.geometry_fields)
 
     def __repr__(self) -> str:
-        used = ", ".join(f"{key}={getattr(self.options, key)}" for key in (*self.uses, "history"))
+        used = ", ".join(
+            f"{key}={getattr(self.options, key)}" for key in (*self.uses, "history", "human_clearance")
+        )
         return f"{type(self).__name__}({used}) -> {self.shape} {np.dtype(self.dtype).name}"
 
 

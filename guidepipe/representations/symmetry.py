@@ -19,7 +19,7 @@ SWAP_X = np.array([RIGHT, LEFT, UP, DOWN, STAY])
 SWAP_Y = np.array([LEFT, RIGHT, DOWN, UP, STAY])
 
 
-def lidar_symmetries(n_rays: int, history: int = 0) -> list[Symmetry]:
+def lidar_symmetries(n_rays: int, history: int = 0, clearance: bool = False) -> list[Symmetry]:
     """Identity, left-right, top-bottom and both mirrors of the lidar features (3 channels + offset,
     then ``history`` steps of the human's moves, dx dy per step).
 
@@ -32,8 +32,10 @@ def lidar_symmetries(n_rays: int, history: int = 0) -> list[Symmetry]:
     if n_rays % 2 == 0:
         ray_maps["x"] = (n_rays // 2 - k) % n_rays
         ray_maps["xy"] = (n_rays // 2 + k) % n_rays
-    vectors = 3 * n_rays + np.arange(0, 2 + 2 * history, 2)  # x index of the offset and of each move
-    size = 3 * n_rays + 2 + 2 * history
+    free = 3 * n_rays + 2 + np.arange(4 if clearance else 0)  # clearance left, right, up, down
+    moves = 3 * n_rays + 2 + len(free) + np.arange(0, 2 * history, 2)  # x index of each move
+    vectors = np.concatenate([[3 * n_rays], moves])  # x index of the goal offset and of each move
+    size = 3 * n_rays + 2 + len(free) + 2 * history
     out = []
     for name, rays in ray_maps.items():
         index = np.concatenate([rays + c * n_rays for c in range(3)] + [np.arange(3 * n_rays, size)])
@@ -45,6 +47,8 @@ def lidar_symmetries(n_rays: int, history: int = 0) -> list[Symmetry]:
         if "y" in name:
             sign[vectors + 1] = -1.0
             actions = SWAP_Y[actions]
+        if len(free):  # a mirror swaps the clearance of the directions it swaps, like the actions
+            index[free] = free[0] + actions[:4]
         out.append((index, sign, actions))
     return out
 
@@ -53,5 +57,9 @@ def symmetries(meta: dict) -> list[Symmetry] | None:
     """The mirror symmetries of a representation described by its ``meta()``, or None if not known."""
     if meta.get("name") == "lidar":
         options = meta["options"]
-        return lidar_symmetries(int(options["n_rays"]), int(options.get("history", 0)))
+        return lidar_symmetries(
+            int(options["n_rays"]),
+            int(options.get("history", 0)),
+            bool(options.get("human_clearance", False)),
+        )
     return None

@@ -12,7 +12,10 @@ from guidepipe.config import ModelConfig, TrainConfig
 def configs(**overrides):
     """(model, train) sections as typed DictConfigs; keys go to whichever section has them."""
     model = OmegaConf.structured(ModelConfig(hidden=[32], critic_width=32))
-    train = OmegaConf.structured(TrainConfig(device="cpu", progress=False, batch_size=64, patience=0))
+    # toy problems: a fast learning rate and the raw weights (the defaults suit real datasets)
+    train = OmegaConf.structured(
+        TrainConfig(device="cpu", progress=False, batch_size=64, patience=0, lr=1e-3, ema=0.0)
+    )
     for key, value in overrides.items():
         (model if key in model else train)[key] = value
     return model, train

@@ -89,7 +89,7 @@ def test_interrupted_stage_resumes_to_the_uninterrupted_result(compose_cfg, tmp_
 
 
 def test_learned_agent_acts_on_a_batch_and_refuses_another_representation(compose_cfg):
-    cfg = compose_cfg(*FAST, "model=bc", "train.epochs=15", stage="train")
+    cfg = compose_cfg(*FAST, "model=bc", "train.epochs=15", "train.lr=0.001", stage="train")
     _, states = write_processed_like(cfg)
     path = train.run(cfg, NullTracker())["checkpoint"]
     params = env_params(cfg.collect_env, cfg.human)

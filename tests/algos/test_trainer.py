@@ -96,7 +96,8 @@ def test_binary_filter_reports_filtered_share(tmp_path):
 
 
 def _weights(trainer: Trainer) -> list[torch.Tensor]:
-    nets = [trainer.policy] + ([trainer.critic, trainer.target] if trainer.critic is not None else [])
+    nets = [trainer.policy, trainer.averaged]
+    nets += [trainer.critic, trainer.target] if trainer.critic is not None else []
     return [p.detach().clone() for net in nets for p in net.state_dict().values()]
 
 
@@ -197,3 +198,24 @@ def test_divergence_is_a_clear_error(tmp_path):
     model, train = configs(filter="none", epochs=1)
     with pytest.raises(GuidepipeError, match="diverged in epoch 1"):
         Trainer(data, model, train, gamma=0.99).fit(tmp_path)
+
+
+def test_the_kept_policy_is_the_warmed_up_average_of_the_weights(tmp_path):
+    data = classification_data(n=300)
+    model, train = configs(filter="none", epochs=1, ema=0.9, batch_size=300)  # 240 train rows: 1 update
+    trainer = Trainer(data, model, train, gamma=0.99)
+    start = [p.detach().clone() for p in trainer.policy.parameters()]
+    result = trainer.fit(tmp_path)
+    decay = min(0.9, 2.0 / 11.0)  # warm-up: (1 + updates) / (10 + updates) after the first update
+    for s, trained, kept in zip(
+        start, trainer.policy.parameters(), trainer.averaged.parameters(), strict=True
+    ):
+        torch.testing.assert_close(kept, decay * s + (1 - decay) * trained)
+    best = load_checkpoint(result.best_path)["policy"]
+    assert all(torch.equal(best[k], v) for k, v in trainer.averaged.state_dict().items())
+
+    model, plain = configs(filter="none", epochs=1, ema=0.0)
+    trainer = Trainer(data, model, plain, gamma=0.99)
+    assert trainer.averaged is trainer.policy  # ema 0: the trained weights are the kept ones
+    with pytest.raises(GuidepipeError, match="train.ema=1.0"):
+        Trainer(data, *configs(filter="none", ema=1.0), gamma=0.99)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -9,6 +11,7 @@ from guidepipe.config import ReprConfig
 from guidepipe.env.params import EnvParams
 from guidepipe.errors import GuidepipeError
 from guidepipe.representations import build, from_meta, states_from_arrays
+from guidepipe.representations.clearance import human_clearance
 from guidepipe.representations.history import PastPositions, motion_features, past_from_frames
 from guidepipe.representations.sampling import random_states
 from guidepipe.representations.symmetry import lidar_symmetries, symmetries
@@ -70,7 +73,7 @@ def test_history_needs_the_past_and_flat_features():
     rep = build(ReprConfig(name="world", history=2), PARAMS)
     with pytest.raises(GuidepipeError, match="needs the past positions"):
         rep(random_states(PARAMS, 2, n_obstacles=1, seed=0))
-    with pytest.raises(GuidepipeError, match="needs flat features"):
+    with pytest.raises(GuidepipeError, match="need flat features"):
         build(ReprConfig(name="pixel", history=2), PARAMS)
     with pytest.raises(GuidepipeError, match="history"):
         build(ReprConfig(name="lidar", history=-1), PARAMS)
@@ -90,3 +93,36 @@ def test_mirrors_flip_the_human_moves():
     past = np.array([[[0, 0, 10, 10], [0, 0, 12, 10]]], float)
     obs = rep(_state((50, 50), (12, 12)), past)
     np.testing.assert_array_equal((obs[:, index] * sign)[0, -4:], [0, 1, -1, 0])
+
+
+def test_human_clearance_by_hand():
+    # human at (100, 100) radius 5; a 20x20 box at x 120..140, y 98..118: right run 15, others to the walls
+    state = states_from_arrays(
+        np.array([[60.0, 100.0]]), np.array([[100.0, 100.0]]), (300.0, 200.0),
+        np.array([[120.0, 98.0, 20.0, 20.0]]), np.array([True]),
+    )  # fmt: skip
+    free = human_clearance(state, radius=5.0, wall_margin=0.0, width=400.0, height=300.0, max_range=400.0)
+    np.testing.assert_allclose(free[0] * 400.0, [100.0, 15.0, 100.0, 200.0])
+    # passing 4 units beside a corner: the disc touches sqrt(25 - 16) = 3 units before the face
+    state = replace(state, human=np.array([[100.0, 94.0]]))
+    free = human_clearance(state, 5.0, 0.0, 400.0, 300.0, 400.0)
+    np.testing.assert_allclose(free[0, 1] * 400.0, 20.0 - 3.0)
+
+
+def test_clearance_features_and_mirrors():
+    rep = build(ReprConfig(name="lidar", n_rays=8, human_clearance=True, history=1), PARAMS)
+    assert rep.shape == (3 * 8 + 2 + 4 + 2,)
+    state = states_from_arrays(
+        np.array([[60.0, 100.0]]), np.array([[100.0, 100.0]]), (300.0, 200.0),
+        np.array([[120.0, 98.0, 20.0, 20.0]]), np.array([True]),
+    )  # fmt: skip
+    past = np.array([[[60.0, 100.0, 98.0, 100.0]]])
+    obs = rep(state, past)[0]
+    np.testing.assert_allclose(
+        obs[26:30] * rep.options.max_range, [100.0, 15.0, 100.0, 133.333333], rtol=1e-5
+    )
+    index, sign, actions = lidar_symmetries(8, 1, True)[2]  # left-right mirror
+    mirrored = obs[index] * sign
+    np.testing.assert_array_equal(mirrored[26:30], obs[[27, 26, 28, 29]])
+    np.testing.assert_array_equal(mirrored[30:], [-1.0, 0.0])
+    assert rep.meta()["geometry"]["wall_margin"] == 0.0

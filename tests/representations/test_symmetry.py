@@ -52,3 +52,14 @@ def test_actions_are_mirrored_with_the_scene():
     assert sym[1][2][UP] == DOWN and sym[1][2][LEFT] == LEFT  # top-bottom mirror
     assert symmetries({"name": "pixel", "options": {}}) is None
     assert len(lidar_symmetries(37)) == 2  # odd ray counts have no exact left-right mirror
+
+
+@pytest.mark.parametrize(("which", "flip_x", "flip_y"), [(1, False, True), (2, True, False), (3, True, True)])
+def test_mirrors_hold_with_human_clearance(which, flip_x, flip_y):
+    from guidepipe.config import ReprConfig
+    from guidepipe.representations import build
+
+    rep = build(ReprConfig(name="lidar", human_clearance=True), PARAMS)
+    state = random_states(PARAMS, 50, n_obstacles=4, seed=6)
+    index, sign, _ = symmetries(rep.meta())[which]
+    np.testing.assert_allclose(rep(state)[:, index] * sign, rep(_mirror(state, flip_x, flip_y)), atol=2e-4)
