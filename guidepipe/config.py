@@ -121,7 +121,7 @@ class ModelConfig:
 
 @dataclass
 class TrainConfig:
-    epochs: int = 25
+    epochs: int = 15
     batch_size: int = 256
     lr: float = 3e-4
     ema: float = 0.998  # validate, keep and play a Polyak average of the policy weights (0: the last weights)

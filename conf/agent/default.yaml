@@ -3,5 +3,5 @@ name: default
 agents: [baseline]
 checkpoints: {}
 greedy: false  # sample from the policy: measured better than argmax on a validation seed (README)
-temperature: 1.0  # sample from pi^(1/T); lower sharpens (README, "Measured results")
+temperature: 0.5  # sample from pi^(1/T): 0.5 beat 1 (and argmax) on the validation seed (README)
 loop_breaking: false

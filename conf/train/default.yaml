@@ -1,4 +1,4 @@
-epochs: 25
+epochs: 15  # with the averaged weights validation accuracy gains ~0.5 points from 15 to 25 epochs; make all stays under 5 min
 batch_size: 256
 lr: 0.0003  # 1e-3 made early stopping pick underfit epochs: success varied 62-78% over seeds (README)
 ema: 0.998  # keep and play an average of the policy weights: validation accuracy jumped 47-70% between epochs without it (README)

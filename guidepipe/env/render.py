@@ -121,9 +121,25 @@ def render(params: EnvParams, state: State, index: int = 0, scale: float = 1.0) 
     return render_batch(params, _take(state, index), width, height)[0]
 
 
+def _palette_indices(stack: np.ndarray, palette: np.ndarray) -> np.ndarray | None:
+    """(N,H,W) indices into ``palette`` of every pixel of ``stack``, or None if a colour is not in it."""
+    keys = (stack[..., 0].astype(np.int32) << 16) | (stack[..., 1].astype(np.int32) << 8) | stack[..., 2]
+    pal = (palette[:, 0].astype(np.int32) << 16) | (palette[:, 1].astype(np.int32) << 8) | palette[:, 2]
+    order = np.argsort(pal)
+    pos = np.minimum(np.searchsorted(pal[order], keys), len(pal) - 1)
+    if not np.array_equal(pal[order][pos], keys):
+        return None
+    return order[pos].astype(np.uint8)
+
+
 def write_gif(frames: list[np.ndarray], path: str | os.PathLike, fps: float = 15) -> Path:
-    """Write ``frames`` ((H,W,3) uint8, all one size) as a looping GIF, atomically (tmp file, then rename)."""
+    """Write ``frames`` ((H,W,3) uint8, all one size) as a looping GIF, atomically (tmp file, then rename).
+
+    Frames drawn in the renderer's ``PALETTE`` are written as palette images directly; other frames
+    go through imageio, whose per-frame colour quantisation took ~0.7 s per episode GIF.
+    """
     import imageio.v3 as iio  # only this function does I/O
+    from PIL import Image
 
     if not frames:
         raise ValueError("write_gif needs at least one frame")
@@ -133,8 +149,42 @@ def write_gif(frames: list[np.ndarray], path: str | os.PathLike, fps: float = 15
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    indices = _palette_indices(stack, PALETTE)
+    if indices is not None:
+        return write_indexed_gif(indices, PALETTE, path, fps)
     try:
         iio.imwrite(tmp, stack, extension=".gif", duration=1000.0 / fps, loop=0)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def write_indexed_gif(
+    indices: np.ndarray, palette: np.ndarray, path: str | os.PathLike, fps: float = 15
+) -> Path:
+    """Write (N,H,W) uint8 ``indices`` into ``palette`` ((P,3), P <= 256) as a looping GIF, atomically.
+
+    No colour quantisation: ``render_labels`` frames go straight in with ``PALETTE``.
+    """
+    from PIL import Image  # only this function does I/O
+
+    indices = np.asarray(indices, dtype=np.uint8)
+    if indices.ndim != 3 or len(indices) == 0:
+        raise ValueError(f"indices must be a non-empty (N,H,W) stack, got shape {indices.shape}")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    flat = np.asarray(palette, dtype=np.uint8).reshape(-1).tolist()
+    images = [Image.fromarray(frame, mode="P") for frame in indices]
+    for image in images:
+        image.putpalette(flat)
+    try:
+        images[0].save(
+            tmp, format="GIF", save_all=True, append_images=images[1:],
+            duration=round(1000.0 / fps), loop=0, optimize=False,
+        )  # fmt: skip
         os.replace(tmp, path)
     finally:
         if tmp.exists():

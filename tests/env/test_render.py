@@ -84,6 +84,10 @@ def test_write_gif_is_atomic_and_readable(tmp_path):
     assert path.exists() and [p.name for p in path.parent.iterdir()] == ["game.gif"]
     back = iio.imread(path, index=None)
     assert back.shape[0] == 3 and back.shape[1:3] == (75, 100)
+    np.testing.assert_array_equal(back[1][..., :3], frames[1])  # palette frames come back exact
+    noisy = [np.random.default_rng(i).integers(0, 256, (75, 100, 3), dtype=np.uint8) for i in range(2)]
+    other = rd.write_gif(noisy, tmp_path / "gifs" / "noise.gif")  # colours outside the palette
+    assert iio.imread(other, index=None).shape[:3] == (2, 75, 100)
     with pytest.raises(ValueError):
         rd.write_gif([], tmp_path / "empty.gif")
     assert not (tmp_path / "empty.gif").exists()
