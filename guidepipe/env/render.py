@@ -139,7 +139,6 @@ def write_gif(frames: list[np.ndarray], path: str | os.PathLike, fps: float = 15
     go through imageio, whose per-frame colour quantisation took ~0.7 s per episode GIF.
     """
     import imageio.v3 as iio  # only this function does I/O
-    from PIL import Image
 
     if not frames:
         raise ValueError("write_gif needs at least one frame")

@@ -18,7 +18,9 @@ def _frame_states(suite: Suite, rollout: Rollout, game: int, every: int) -> Stat
     m = suite.maps.select(slice(game, game + 1))
     end = int(rollout.steps[game])
     steps = np.array([*range(0, end, every), end])
-    state = reset(*(np.repeat(a, len(steps), axis=0) for a in (m.start, m.goal, m.obstacles, m.obstacle_mask)))
+    state = reset(
+        *(np.repeat(a, len(steps), axis=0) for a in (m.start, m.goal, m.obstacles, m.obstacle_mask))
+    )
     return replace(state, robot=rollout.robot[steps, game], human=rollout.human[steps, game])
 
 
