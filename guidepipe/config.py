@@ -196,10 +196,9 @@ class GuidepipeConfig:
     pipeline: PipelineConfig = field(default_factory=PipelineConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     paths: PathsConfig = field(default_factory=PathsConfig)
-    # The env the games of ``collect`` are played on (env=recordings by default); ``env`` is for evaluation.
-    collect_env: EnvConfig = field(
-        default_factory=lambda: EnvConfig(name="recordings", goal_radius=12.5, n_obstacles=6)
-    )
+    # The env the games of ``collect`` are played on (env=paper by default, env=recordings with
+    # collect=import); ``env`` is for evaluation.
+    collect_env: EnvConfig = field(default_factory=EnvConfig)
 
 
 def register_configs() -> None:

@@ -1,4 +1,4 @@
-# Like the recorded human-human games: goal radius 0.25 L, 6 obstacles. Used for data collection.
+# Like the recorded human-human games: goal radius 0.25 L, 6 obstacles. The rules of the recorded games (collect=import).
 name: recordings
 width: 400
 height: 300

@@ -1,14 +1,15 @@
 # @package _global_
-# Data made for the evaluation: the scripted expert alone (no pauses or wrong moves) on maps with
-# 0, 1, 3 and 6 obstacles, 300 games. Measured on a validation seed, expert data on maps like the
-# evaluation's lifted BC from ~50% to ~85% on open maps (README, "Measured results").
+# The most the default learning gets from data: the scripted expert alone (no pauses or wrong
+# moves), 600 games on 0/1/3-obstacle maps of env=paper, 25 epochs. Compare with the default
+# mixture of skills (conf/collect/scripted.yaml): README, "Measured results".
 experiment_name: beat_baseline
 collect:
-  name: expert-mixed
-  games: 300
-  obstacle_counts: [0, 1, 3, 6]
+  name: expert-600
+  games: 600
   skills:
     - {name: expert, weight: 1.0, pause_prob: 0.0, pause_len: 0, wrong_move_prob: 0.0}
+train:
+  epochs: 25
 pipeline:
   models: [bc, afbc-256]
   reprs: [lidar]

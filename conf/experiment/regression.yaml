@@ -2,7 +2,7 @@
 # The reduced but real pipeline behind CI's success-rate floors (tests/regression/).
 experiment_name: regression
 collect:
-  games: 60
+  games: 90  # 30 per obstacle count (0, 1, 3)
 train:
   epochs: 8
   patience: 0

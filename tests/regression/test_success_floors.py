@@ -50,4 +50,6 @@ def test_the_floors_mean_something(results):
     floors = json.loads(FLOORS.read_text())
     # The reference agents must be strong, or the floors would not catch a broken simulator.
     assert floors["baseline/0-obs"]["floor"] >= 0.85 and floors["oracle/1-obs"]["floor"] >= 0.85
+    # ... and the learned agents must have learned the task, or the floors would not catch broken learning
+    assert floors["bc/0-obs"]["floor"] >= 0.6 and floors["afbc-256/0-obs"]["floor"] >= 0.6
     assert all(0.0 < f["floor"] <= f["measured"] for f in floors.values())
