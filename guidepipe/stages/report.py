@@ -89,7 +89,7 @@ def _write_report(cfg: DictConfig, tmp: Path, results: dict, results_path: Path,
     ]
     plots.success_vs_obstacles(rows, tmp / "figures" / "success_vs_obstacles.png")
     sections.append(("Success against obstacle count", "image", "figures/success_vs_obstacles.png"))
-    sections += _training_sections(cfg, tmp, plots)
+    sections += _training_sections(cfg, tmp, plots, results.get("learned_agents"))
     sections += _representation_sections(cfg)
     sections += _gif_sections(results_path.parent, tmp)
     intro = (
@@ -97,12 +97,22 @@ def _write_report(cfg: DictConfig, tmp: Path, results: dict, results_path: Path,
         f"per suite, suite seed {results['seed']}; every agent played the same games with the same human "
         f"noise. Intervals are 95% Wilson intervals. Source: `{results_path}`."
     )
+    learned = results.get("learned_agents") or {}
+    datasets = sorted({source.get("dataset", "?") for source in learned.values()})
+    if datasets:
+        intro += f" Learned agents trained on: {', '.join(f'`{d}`' for d in datasets)}."
+
     (tmp / "report.md").write_text(_to_markdown(intro, sections))
     (tmp / "report.html").write_text(to_html("guidepipe report", intro, sections))
 
 
-def _training_sections(cfg: DictConfig, tmp: Path, plots) -> list:
+def _training_sections(cfg: DictConfig, tmp: Path, plots, learned: dict | None = None) -> list:
+    """Figures 2 and 3 and the training table, from the checkpoints of the evaluated agents (every
+    checkpoint under outputs/checkpoints/ for results that do not name theirs)."""
     runs = training_runs(cfg)
+    if learned:
+        used = {source["run"]: source.get("dataset", "?") for source in learned.values()}
+        runs = {n: r | {"dataset": used[n]} for n, r in runs.items() if n in used}
     sections = []
     afbc = {n: r["history"] for n, r in runs.items() if r["model"]["filter"] != "none" and r["history"]}
     if afbc:
@@ -128,10 +138,20 @@ def _training_sections(cfg: DictConfig, tmp: Path, plots) -> list:
             )
         )
     if runs:
-        header = ["run", "repr", "filter", "critic width", "epochs", "best train acc %", "best val acc %"]
+        header = [
+            "run",
+            "dataset",
+            "repr",
+            "filter",
+            "critic width",
+            "epochs",
+            "best train acc %",
+            "best val acc %",
+        ]
         body = [
             [
                 n,
+                r.get("dataset", "?"),
                 r["repr"],
                 r["model"]["filter"],
                 str(r["model"]["critic_width"]),

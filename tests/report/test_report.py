@@ -87,3 +87,36 @@ def test_report_refuses_a_broken_results_file(compose_cfg, tmp_path):
     with pytest.raises(GuidepipeError, match="not an evaluate results file"):
         report.run(cfg, NullTracker())
     assert not (tmp_path / "outputs" / "report").exists()
+
+
+def test_training_table_lists_the_evaluated_checkpoints_and_their_dataset(
+    compose_cfg, tmp_path, results_file
+):
+    from guidepipe.algos.checkpoint import FORMAT, VERSION, atomic_save
+
+    history = [
+        {"epoch": 1, "train_acc": 0.61, "val_acc": 0.6},
+        {"epoch": 2, "train_acc": 0.7, "val_acc": 0.66},
+    ]
+    for run in ("afbc-w256-lidar-aaa", "afbc-w256-lidar-bbb"):  # bbb: trained on another dataset
+        model = {
+            "name": "afbc",
+            "filter": "exp",
+            "critic_width": 256,
+            "hidden": [8],
+            "beta": 1.0,
+            "w_max": 20.0,
+        }
+        ckpt = {"format": FORMAT, "version": VERSION, "model": model, "history": history,
+                "representation": {"name": "lidar"}}  # fmt: skip
+        atomic_save(ckpt, tmp_path / "outputs" / "checkpoints" / run / "last.pt")
+    results = json.loads(results_file.read_text())
+    results["learned_agents"] = {
+        "afbc-256": {"checkpoint": "x/best.pt", "run": "afbc-w256-lidar-aaa", "dataset": "scripted-lidar-123"}
+    }
+    results_file.write_text(json.dumps(results))
+    cfg = compose_cfg(f"report.results={results_file}", "report.dir=outputs/report", stage="report")
+    report.run(cfg, NullTracker())
+    md = (tmp_path / "outputs" / "report" / "report.md").read_text()
+    assert "| afbc-w256-lidar-aaa | scripted-lidar-123 | lidar | exp | 256 | 2 | 70.0 | 66.0 |" in md
+    assert "afbc-w256-lidar-bbb" not in md and "Learned agents trained on: `scripted-lidar-123`" in md
