@@ -124,6 +124,7 @@ class TrainConfig:
     epochs: int = 15
     batch_size: int = 256
     lr: float = 3e-4
+    keyframe_weight: float = 1.0  # loss weight of rows where the demonstrator changed its action (1: off)
     ema: float = 0.998  # validate, keep and play a Polyak average of the policy weights (0: the last weights)
     weight_decay: float = 0.0
     patience: int = 8

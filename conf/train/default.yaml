@@ -2,6 +2,7 @@ epochs: 15  # with the averaged weights validation accuracy gains ~0.5 points fr
 batch_size: 256
 lr: 0.0003  # 1e-3 made early stopping pick underfit epochs: success varied 62-78% over seeds (README)
 ema: 0.998  # keep and play an average of the policy weights: validation accuracy jumped 47-70% between epochs without it (README)
+keyframe_weight: 1.0  # loss weight of the rows where the demonstrator changed its action (1: all rows alike)
 weight_decay: 0.0
 patience: 8
 seed: 0

@@ -67,3 +67,13 @@ def exp_filter(adv: torch.Tensor, beta: float, w_max: float) -> torch.Tensor:
 def binary_filter(adv: torch.Tensor) -> torch.Tensor:
     """``1[A > 0]`` as floats, detached."""
     return (adv.detach() > 0).float()
+
+
+def keyframe_weights(changed: torch.Tensor, weight: float) -> torch.Tensor:
+    """``weight`` where the demonstrator changed its action from the previous step, else 1.
+
+    Consecutive actions are so alike that "repeat what the scene says you just did" predicts most
+    rows; weighting the rows where the demonstrator changed course counters that copycat shortcut
+    (keyframe-focused imitation, Wen et al. 2021).
+    """
+    return torch.where(changed, torch.full_like(changed, weight, dtype=torch.float32), 1.0)

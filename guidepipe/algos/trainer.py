@@ -32,6 +32,7 @@ from guidepipe.algos.losses import (
     binary_filter,
     critic_td_loss,
     exp_filter,
+    keyframe_weights,
     normalized_advantage,
 )
 from guidepipe.algos.networks import make_critic, make_policy
@@ -156,6 +157,11 @@ class Trainer:
         rows = np.arange(len(nxt))
         self.next_index = torch.from_numpy(np.where(nxt < 0, rows, nxt)).to(dev)  # done rows: any row
         self.train_idx, self.val_idx = data.train_idx.astype(np.int64), data.val_idx.astype(np.int64)
+        previous = np.full(len(nxt), -1, dtype=np.int64)
+        has_next = nxt >= 0
+        previous[nxt[has_next]] = data.actions[has_next]
+        changed = (previous >= 0) & (previous != data.actions)  # the demonstrator changed course here
+        self.changed = torch.from_numpy(changed).to(dev)
 
     def _load_symmetries(self) -> None:
         """Mirror symmetries for augmentation (train.augment), when the representation has them."""
@@ -207,7 +213,14 @@ class Trainer:
             tau = float(self.model_cfg.target_update)
             torch._foreach_lerp_(list(self.target.parameters()), list(self.critic.parameters()), tau)
             weights = self.weights(advantage(q.detach(), logits.detach(), actions))
-        loss = bc_loss(logits, actions, weights)
+        loss_weights = (
+            weights  # the filter's weights (logged), times the keyframe weights (train.keyframe_weight)
+        )
+        keyframe = float(getattr(self.train_cfg, "keyframe_weight", 1.0))
+        if keyframe != 1.0:
+            extra = keyframe_weights(self.changed[idx], keyframe)
+            loss_weights = extra if weights is None else weights * extra
+        loss = bc_loss(logits, actions, loss_weights)
         self.policy_opt.zero_grad(set_to_none=True)
         loss.backward()
         self.policy_opt.step()

@@ -104,3 +104,11 @@ def test_normalized_advantage_by_hand():
     assert torch.equal(
         normalized_advantage(torch.tensor([0.5])), torch.tensor([0.5])
     )  # one sample: unchanged
+
+
+def test_keyframe_weights_weigh_the_rows_where_the_action_changed():
+    from guidepipe.algos.losses import keyframe_weights
+
+    changed = torch.tensor([False, True, False, True])
+    assert keyframe_weights(changed, 10.0).tolist() == [1.0, 10.0, 1.0, 10.0]
+    assert keyframe_weights(changed, 1.0).tolist() == [1.0, 1.0, 1.0, 1.0]

@@ -219,3 +219,24 @@ def test_the_kept_policy_is_the_warmed_up_average_of_the_weights(tmp_path):
     assert trainer.averaged is trainer.policy  # ema 0: the trained weights are the kept ones
     with pytest.raises(GuidepipeError, match="train.ema=1.0"):
         Trainer(data, *configs(filter="none", ema=1.0), gamma=0.99)
+
+
+def test_keyframes_are_the_rows_where_the_demonstrator_changed_its_action(tmp_path):
+    # two episodes: actions 1 1 2 2 0 | 3 3; each episode's first row has no previous action
+    actions = np.array([1, 1, 2, 2, 0, 3, 3])
+    nxt = np.array([1, 2, 3, 4, -1, 6, -1])
+    rows = np.arange(7)
+    data = TrainData(
+        np.eye(7, dtype=np.float32), actions, np.zeros(7, np.float32), nxt < 0, nxt, rows, rows
+    )  # fmt: skip
+    model, train = configs(filter="none", keyframe_weight=10.0)
+    trainer = Trainer(data, model, train, gamma=0.99)
+    assert trainer.changed.tolist() == [False, False, True, False, True, False, False]
+    runs = []
+    for weight in (1.0, 10.0, 1.0):
+        model, train = configs(filter="none", keyframe_weight=weight, epochs=1)
+        trained = Trainer(data, model, train, gamma=0.99)
+        trained.fit(tmp_path / f"kf-{len(runs)}")
+        runs.append(_weights(trained))
+    assert all(torch.equal(a, b) for a, b in zip(runs[0], runs[2], strict=True))
+    assert not all(torch.equal(a, b) for a, b in zip(runs[0], runs[1], strict=True))  # the weights act
