@@ -38,9 +38,12 @@ def test_presets_match_the_design():
         cfg = compose("config", overrides=["stage=collect"])
         imported = compose("config", overrides=["stage=collect", "collect=import"])
         chosen = compose("config", overrides=["stage=collect", "collect=import", "env@collect_env=paper"])
+        recordings = compose("config", overrides=["stage=train", "experiment=recordings"])
     assert cfg.env.name == "paper" and cfg.env.goal_radius == 37.5
     # scripted games are played on the evaluation's rules; imported ones keep the recordings' rules
     assert cfg.collect_env.name == "paper" and cfg.collect.obstacle_counts
     assert imported.collect_env.name == "recordings" and imported.collect_env.goal_radius == 12.5
     assert imported.collect_env.n_obstacles == 6 and cfg.human.epsilon == 0.12
     assert chosen.collect_env.name == "paper"  # the command line still wins
+    assert recordings.collect.source == "import" and recordings.collect_env.name == "recordings"
+    assert recordings.train.keyframe_weight == 10.0 and cfg.train.keyframe_weight == 1.0
