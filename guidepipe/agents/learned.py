@@ -54,7 +54,7 @@ class LearnedAgent:
         self.greedy, self.loop_breaking, self.seed, self.name = greedy, loop_breaking, seed, name
         self.temperature = float(temperature)
         self.rng = np.random.default_rng(seed)
-        self.history: np.ndarray | None = None
+        self.loop_window: np.ndarray | None = None  # recent positions per game, for loop detection
         self.past = PastPositions(representation.options.history)
 
     @classmethod
@@ -96,7 +96,7 @@ class LearnedAgent:
     def reset(self, state: State) -> None:
         """Start of a suite: fresh sampling generator and empty loop history."""
         self.rng = np.random.default_rng(self.seed)
-        self.history = None
+        self.loop_window = None
         self.past.reset(state)
 
     @torch.no_grad()
@@ -121,10 +121,10 @@ class LearnedAgent:
     def _in_loop(self, state: State) -> np.ndarray:
         """Games whose current robot+human positions appeared LOOP_REVISITS times in the window."""
         pos = np.concatenate([np.asarray(state.robot), np.asarray(state.human)], axis=1)
-        if self.history is None or len(self.history) != len(pos):
-            self.history = np.full((len(pos), LOOP_WINDOW, pos.shape[1]), np.nan)
-        seen = np.all(np.abs(self.history - pos[:, None, :]) < 1e-6, axis=2).sum(axis=1)
-        self.history = np.concatenate([self.history[:, 1:], pos[:, None, :]], axis=1)
+        if self.loop_window is None or len(self.loop_window) != len(pos):
+            self.loop_window = np.full((len(pos), LOOP_WINDOW, pos.shape[1]), np.nan)
+        seen = np.all(np.abs(self.loop_window - pos[:, None, :]) < 1e-6, axis=2).sum(axis=1)
+        self.loop_window = np.concatenate([self.loop_window[:, 1:], pos[:, None, :]], axis=1)
         return seen >= LOOP_REVISITS
 
 
