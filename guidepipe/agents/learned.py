@@ -7,8 +7,11 @@ caller means to use) refuses a checkpoint trained on another representation.
 
 ``greedy=True`` takes the most probable action; otherwise actions are sampled with a seeded
 generator from ``pi^(1/temperature)`` (renormalised): temperature 1 is the policy itself, lower
-values sharpen it toward argmax while keeping the randomness that gets it out of dead ends. ``loop_breaking=True`` samples only in games that revisit the same robot and human
-positions within the last few steps (the paper's policy-loop failure), and acts greedily elsewhere.
+values sharpen it toward argmax while keeping the randomness that gets it out of dead ends.
+``greedy=True`` with ``loop_breaking=True`` samples only in games that revisit the same robot and
+human positions within the last few steps (the paper's policy-loop failure), and acts greedily
+elsewhere. With ``repr.history`` the agent remembers the positions of earlier steps, so ``act``
+must be called once per env step.
 """
 
 from __future__ import annotations

@@ -113,7 +113,8 @@ class Trainer:
         self.policy_opt = self._adam(self.policy, train.lr)
         # The policy that is validated, kept and played: a Polyak average of the trained weights
         # (train.ema), or the trained network itself when train.ema is 0.
-        self.ema = float(getattr(train, "ema", 0.0))
+        self.ema = float(train.ema)
+        self.keyframe = float(train.keyframe_weight)  # loss weight of rows where the action changed
         if not 0.0 <= self.ema < 1.0:
             raise GuidepipeError(
                 f"train.ema={self.ema} must be in [0, 1) (0 turns averaging off; e.g. 0.999)."
@@ -213,12 +214,10 @@ class Trainer:
             tau = float(self.model_cfg.target_update)
             torch._foreach_lerp_(list(self.target.parameters()), list(self.critic.parameters()), tau)
             weights = self.weights(advantage(q.detach(), logits.detach(), actions))
-        loss_weights = (
-            weights  # the filter's weights (logged), times the keyframe weights (train.keyframe_weight)
-        )
-        keyframe = float(getattr(self.train_cfg, "keyframe_weight", 1.0))
-        if keyframe != 1.0:
-            extra = keyframe_weights(self.changed[idx], keyframe)
+        # the filter's weights (logged below) times the keyframe weights (train.keyframe_weight)
+        loss_weights = weights
+        if self.keyframe != 1.0:
+            extra = keyframe_weights(self.changed[idx], self.keyframe)
             loss_weights = extra if weights is None else weights * extra
         loss = bc_loss(logits, actions, loss_weights)
         self.policy_opt.zero_grad(set_to_none=True)

@@ -23,10 +23,8 @@ from guidepipe.representations.history import COLUMNS, FEATURES_PER_STEP, motion
 SCHEMA_VERSION = 2  # 2: lidar rays see through the goal / human disc they start in
 
 
-OPTIONAL = (
-    "history",
-    "human_clearance",
-)  # options newer than some stored metadata: missing means the default
+# Options newer than some stored metadata: missing means the default.
+OPTIONAL = ("history", "human_clearance")
 
 
 @dataclass(frozen=True)
@@ -39,9 +37,8 @@ class Options:
     pixel_height: int = 75
     max_obstacles: int = 6
     history: int = 0  # steps of motion history appended to the features (guidepipe.representations.history)
-    human_clearance: bool = (
-        False  # the human's free run along each axis (guidepipe.representations.clearance)
-    )
+    # the human's free run along each axis appended (guidepipe.representations.clearance)
+    human_clearance: bool = False
 
     @classmethod
     def from_cfg(cls, cfg_like: Any) -> Options:
@@ -152,22 +149,22 @@ class Representation:
         """Features of ``state``; with ``repr.history > 0`` also the moves since ``past`` (B, history, 4)
         positions, oldest first (guidepipe.representations.history)."""
         own = self.frame_features(state)
+        g, o = self.geometry, self.options
         parts = [own]
-        if self.options.human_clearance:
-            g, o = self.geometry, self.options
-            clearance = human_clearance(state, g.radius, g.wall_margin, g.width, g.height, o.max_range)
-            parts.append(clearance.astype(own.dtype))
-        if not self.options.history:
-            return np.concatenate(parts, axis=1) if len(parts) > 1 else own
-        if past is None or np.shape(past) != (state.batch_size, self.options.history, COLUMNS):
-            raise GuidepipeError(
-                f"the {self.name} representation has repr.history={self.options.history} and needs the past "
-                f"positions, shape ({state.batch_size}, {self.options.history}, {COLUMNS}); got "
-                f"{None if past is None else np.shape(past)}. Keep them with "
-                "guidepipe.representations.history.PastPositions."
-            )
-        motion = motion_features(state, past, self.geometry.step_size)
-        return np.concatenate([*parts, motion.astype(own.dtype)], axis=1)
+        if o.human_clearance:
+            parts.append(human_clearance(state, g.radius, g.wall_margin, g.width, g.height, o.max_range))
+        if o.history:
+            if past is None or np.shape(past) != (state.batch_size, o.history, COLUMNS):
+                raise GuidepipeError(
+                    f"the {self.name} representation has repr.history={o.history} and needs the past "
+                    f"positions, shape ({state.batch_size}, {o.history}, {COLUMNS}); got "
+                    f"{None if past is None else np.shape(past)}. Keep them with "
+                    "guidepipe.representations.history.PastPositions."
+                )
+            parts.append(motion_features(state, past, g.step_size))
+        if len(parts) == 1:
+            return own
+        return np.concatenate([p.astype(own.dtype, copy=False) for p in parts], axis=1)
 
     def meta(self) -> dict:
         """JSON-serialisable description, enough for ``from_meta`` to rebuild this representation."""
@@ -179,12 +176,13 @@ class Representation:
             "options": asdict(self.options),
             "uses": list(self.uses),
             "geometry": {
-                key: getattr(self.geometry, key) for key in self.geometry_fields + self._history_fields()
+                key: getattr(self.geometry, key)
+                for key in self.geometry_fields + self._extra_geometry_fields()
             },
             "layout": self.layout,
         }
 
-    def _history_fields(self) -> tuple[str, ...]:
+    def _extra_geometry_fields(self) -> tuple[str, ...]:
         extra = ("radius", "wall_margin", "width", "height") if self.options.human_clearance else ()
         extra += ("step_size",) if self.options.history else ()
         return tuple(k for k in extra if k not in self.geometry_fields)
