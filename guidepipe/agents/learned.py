@@ -59,6 +59,7 @@ class LearnedAgent:
         self.rng = np.random.default_rng(seed)
         self.loop_window: np.ndarray | None = None  # recent positions per game, for loop detection
         self.past = PastPositions(representation.options.history)
+        self.source: dict = {}  # checkpoint, run and training dataset, when loaded from a checkpoint
 
     @classmethod
     def from_checkpoint(
@@ -92,9 +93,12 @@ class LearnedAgent:
         name = ckpt["model"]["name"]
         if ckpt["model"]["filter"] != "none":
             name = f"{name}-{ckpt['model']['critic_width']}"
-        return cls(
+        agent = cls(
             policy, representation, device, greedy, loop_breaking, seed, name=name, temperature=temperature
         )
+        dataset = ckpt.get("dataset", {}).get("name", "?")
+        agent.source = {"checkpoint": str(path), "run": Path(path).parent.name, "dataset": dataset}
+        return agent
 
     def reset(self, state: State) -> None:
         """Start of a suite: fresh sampling generator and empty loop history."""

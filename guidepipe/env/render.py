@@ -4,12 +4,15 @@ A pixel takes the colour of the topmost shape containing its centre; shapes are 
 order: white floor, goal region (disc of ``goal_radius``), obstacles, goal centre, leash, robot,
 human (on top, since at reset both players stand on one spot). Discs and lines are never thinner
 than about a pixel, so players stay visible in small renders. Everything is vectorized over the
-batch with coordinate grids; only the obstacle slots are looped over. No I/O except ``write_gif``.
+batch with coordinate grids; only the obstacle slots are looped over. No I/O except ``write_gif`` and
+``write_indexed_gif``.
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import fields
 from pathlib import Path
 
@@ -145,19 +148,26 @@ def write_gif(frames: list[np.ndarray], path: str | os.PathLike, fps: float = 15
     stack = np.stack([np.asarray(frame, dtype=np.uint8) for frame in frames])
     if stack.ndim != 4 or stack.shape[-1] != 3:
         raise ValueError(f"frames must be (H,W,3) images, got a stack of shape {stack.shape}")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     indices = _palette_indices(stack, PALETTE)
     if indices is not None:
         return write_indexed_gif(indices, PALETTE, path, fps)
-    try:
+    with _atomic_file(path) as tmp:
         iio.imwrite(tmp, stack, extension=".gif", duration=1000.0 / fps, loop=0)
+    return Path(path)
+
+
+@contextmanager
+def _atomic_file(path: str | os.PathLike) -> Iterator[Path]:
+    """A temporary sibling of ``path`` to write, renamed onto ``path`` on success, removed otherwise."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        yield tmp
         os.replace(tmp, path)
     finally:
         if tmp.exists():
             tmp.unlink()
-    return path
 
 
 def write_indexed_gif(
@@ -172,20 +182,13 @@ def write_indexed_gif(
     indices = np.asarray(indices, dtype=np.uint8)
     if indices.ndim != 3 or len(indices) == 0:
         raise ValueError(f"indices must be a non-empty (N,H,W) stack, got shape {indices.shape}")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     flat = np.asarray(palette, dtype=np.uint8).reshape(-1).tolist()
     images = [Image.fromarray(frame, mode="P") for frame in indices]
     for image in images:
         image.putpalette(flat)
-    try:
+    with _atomic_file(path) as tmp:
         images[0].save(
             tmp, format="GIF", save_all=True, append_images=images[1:],
             duration=round(1000.0 / fps), loop=0, optimize=False,
         )  # fmt: skip
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    return Path(path)

@@ -80,7 +80,7 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
             rows.append(row)
             examples[(name, suite.name)] = (suite, rollout, loop_flags(rollout))
             _print_row(row)
-    _write_results(out, cfg, pd.DataFrame(rows), _learned_sources(cfg, agents))
+    _write_results(out, cfg, pd.DataFrame(rows), _learned_sources(agents))
     _write_gifs(out / "gifs", examples, int(cfg.evaluate.gifs))
     return rows
 
@@ -123,21 +123,9 @@ def _store(out: Path, cache: Path) -> None:
             shutil.copytree(out / "gifs", tmp / "gifs")
 
 
-def _learned_sources(cfg: DictConfig, agents: dict) -> dict:
+def _learned_sources(agents: dict) -> dict:
     """Checkpoint and training dataset of every learned agent, so results say what was evaluated."""
-    from guidepipe.algos.checkpoint import load_checkpoint
-
-    sources = {}
-    for name in agents:
-        path = checkpoint_for(cfg, name) if name not in ("baseline", "oracle") else None
-        if path is not None and path.exists():
-            dataset = load_checkpoint(path).get("dataset", {})
-            sources[name] = {
-                "checkpoint": str(path),
-                "run": path.parent.name,
-                "dataset": dataset.get("name", "?"),
-            }
-    return sources
+    return {name: agent.source for name, agent in agents.items() if getattr(agent, "source", None)}
 
 
 def _write_results(out: Path, cfg: DictConfig, table: pd.DataFrame, sources: dict) -> None:
