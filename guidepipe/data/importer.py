@@ -28,12 +28,14 @@ from __future__ import annotations
 
 import hashlib
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from guidepipe.data import schema
+from guidepipe.env import geometry
 from guidepipe.env.params import DIRECTIONS, DOWN, LEFT, RIGHT, STAY, UP, EnvParams
 from guidepipe.errors import GuidepipeError
 
@@ -52,6 +54,16 @@ GAME_COLUMNS = (
 HUMAN_LABEL_ACTION = np.array([LEFT, RIGHT, DOWN, UP, STAY])  # the human's codes 2 and 3 are swapped
 GAME_RE = re.compile(r"game_data_(\d+)\.csv$")
 MAP_RE = re.compile(r"map_data_(\d+)\.csv$")
+CSV_FIX = "Re-export it as comma-separated UTF-8 text with the header of the recorded format, or remove it."
+
+
+@dataclass(frozen=True)
+class GameFiles:
+    """One recorded game: its number and its two files (ids as written: ``07`` or ``7``)."""
+
+    number: int
+    game: Path
+    map: Path
 
 
 def _line(row: int) -> str:
@@ -71,7 +83,8 @@ def read_csv(path: Path) -> pd.DataFrame:
             f"{path} is empty (not even a header row); re-export the game or remove it."
         ) from err
     except (pd.errors.ParserError, UnicodeDecodeError) as err:
-        raise GuidepipeError(f"{path} is not a readable CSV file ({err}).") from err
+        detail = " ".join(str(err).split())  # pandas' messages carry line breaks
+        raise GuidepipeError(f"{path} is not a readable CSV file ({detail}). {CSV_FIX}") from err
 
 
 def numeric(raw: pd.DataFrame, required: list[str] | tuple[str, ...], path: Path) -> pd.DataFrame:
@@ -97,35 +110,86 @@ def numeric(raw: pd.DataFrame, required: list[str] | tuple[str, ...], path: Path
     return pd.DataFrame(out)
 
 
-def find_games(directory: Path) -> list[int]:
-    """Game numbers NN with a game_data_NN.csv; a map file without a game file is an error too."""
+def _numbered(directory: Path, pattern: re.Pattern, kind: str) -> dict[int, Path]:
+    """Files of ``directory`` matching ``pattern`` by game number; two files for one number raise."""
+    found: dict[int, Path] = {}
+    for path in sorted(directory.iterdir()):
+        m = pattern.match(path.name)
+        if not m:
+            continue
+        if not path.is_file():
+            raise GuidepipeError(
+                f"{path} is not a file (a folder?); every {kind}_NN.csv must be a CSV file. Rename or remove it."
+            )
+        n = int(m.group(1))
+        if n in found:
+            raise GuidepipeError(
+                f"{found[n]} and {path} both give game number {n}: the game numbers of {directory} must be "
+                f"unique. Remove or renumber one of them."
+            )
+        found[n] = path
+    return found
+
+
+def find_games(directory: Path) -> list[GameFiles]:
+    """The games of ``directory`` in number order; a game without a map file (or a map without a
+    game), a duplicated game number and a folder named like a game file raise."""
     if not directory.is_dir():
         raise GuidepipeError(
             f"collect.path={directory} is not a folder; point it at the folder holding map_data_NN.csv and "
             "game_data_NN.csv (e.g. collect.path=../shared/datasets/human-human-smallmap/raw)."
         )
-    games = sorted(int(m.group(1)) for p in directory.iterdir() if (m := GAME_RE.match(p.name)))
-    maps = sorted(int(m.group(1)) for p in directory.iterdir() if (m := MAP_RE.match(p.name)))
+    games = _numbered(directory, GAME_RE, "game_data")
+    maps = _numbered(directory, MAP_RE, "map_data")
     if not games:
         raise GuidepipeError(f"{directory} holds no game_data_NN.csv files; check collect.path.")
     orphans = sorted(set(maps) - set(games))
     if orphans:
         raise GuidepipeError(
-            f"{directory}: map_data_{orphans[0]:02d}.csv has no game_data_{orphans[0]:02d}.csv beside it."
+            f"{maps[orphans[0]]} has no game file beside it (game_data_{maps[orphans[0]].name[9:-4]}.csv); "
+            "add the game or remove the map file."
         )
-    return games
+    for n, game in games.items():
+        if n not in maps:
+            raise GuidepipeError(
+                f"{directory / ('map_data_' + game.name[10:-4] + '.csv')} is missing; {game.name} needs its map "
+                "file beside it. Add it or remove the game file."
+            )
+    return [GameFiles(n, games[n], maps[n]) for n in sorted(games)]
 
 
-def read_map(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Goal centre (2,) and obstacles (K,4) of one map file (its first row)."""
+def read_map(path: Path, params: EnvParams) -> tuple[np.ndarray, np.ndarray]:
+    """Goal centre (2,) and obstacles (K,4) of one map file; the goal must lie on the map and every
+    obstacle must have a positive size and overlap the map (collect_env's width and height)."""
     raw = read_csv(path)
     k = sum(1 for c in raw.columns if re.fullmatch(r"obs_\d+_x", str(c)))
     cols = ["goal_x", "goal_y"] + [f"obs_{i}_{f}" for i in range(k) for f in ("x", "y", "width", "height")]
     df = numeric(raw, cols, path)
-    if len(df) == 0:
-        raise GuidepipeError(f"{path} has a header but no map row.")
+    if len(df) != 1:
+        raise GuidepipeError(
+            f"{path} has {len(df)} map rows; a map file holds a header and exactly one row. "
+            + ("Add the map row." if len(df) == 0 else "Keep the row of this game and remove the others.")
+        )
     row = df.iloc[0].to_numpy()
-    return row[:2] + GOAL_HALF, row[2:].reshape(k, 4)
+    goal, obstacles = row[:2] + GOAL_HALF, row[2:].reshape(k, 4)
+    w, h = params.width, params.height
+    if not (0 <= goal[0] <= w and 0 <= goal[1] <= h):
+        raise GuidepipeError(
+            f"{path}: the goal centre ({goal[0]:g}, {goal[1]:g}) is off the {w:g} x {h:g} map (goal_x, goal_y "
+            f"give the top-left corner of the 20 x 20 goal). Fix the map file, or set collect_env.width/height "
+            "to the recorded map size."
+        )
+    for i, (x, y, ow, oh) in enumerate(obstacles):
+        if ow <= 0 or oh <= 0:
+            raise GuidepipeError(
+                f"{path}, obstacle {i}: width {ow:g} and height {oh:g} must both be positive. Fix the map file."
+            )
+        if x >= w or y >= h or x + ow <= 0 or y + oh <= 0:
+            raise GuidepipeError(
+                f"{path}, obstacle {i}: the rectangle at ({x:g}, {y:g}) of size {ow:g} x {oh:g} lies entirely off "
+                f"the {w:g} x {h:g} map. Fix the map file, or set collect_env.width/height to the recorded map size."
+            )
+    return goal, obstacles
 
 
 def start_spot(g: pd.DataFrame, step: float) -> np.ndarray:
@@ -177,19 +241,57 @@ def check_labels(g: pd.DataFrame, path: Path) -> None:
                 f"{path} {_line(int(early[0]))}: {col} is set but the game goes on for {len(g) - 1 - early[0]} more "
                 "row(s); a game ends on the frame that reaches the goal or collides (files joined?)."
             )
+    last = g.iloc[-1]
+    if last["P1_ReachedGoal"] != 1 and last["P2_Crashed"] != 1:
+        raise GuidepipeError(
+            f"{path} {_line(len(g) - 1)}: the game ends without a terminal flag (neither P1_ReachedGoal nor "
+            "P2_Crashed is 1 on its last row). Every recorded game ends at the goal or in a human collision, so "
+            "the recording looks truncated; re-export the whole game or remove it."
+        )
 
 
-def import_game(episode: int, game_path: Path, params: EnvParams) -> tuple[pd.DataFrame, dict[str, int]]:
-    """Frames of one game in the raw schema, and its label/motion statistics."""
+def check_positions(g: pd.DataFrame, path: Path, params: EnvParams) -> None:
+    """Players may leave the map a little (the recordings had no wall check), not by more than a leash."""
+    slack = params.leash
+    for col, size in (
+        ("P1_X", params.width),
+        ("P1_Y", params.height),
+        ("P2_X", params.width),
+        ("P2_Y", params.height),
+    ):
+        v = g[col].to_numpy()
+        bad = np.flatnonzero((v < -slack) | (v > size + slack))
+        if bad.size:
+            raise GuidepipeError(
+                f"{path} {_line(int(bad[0]))}, column {col}: {v[bad[0]]:g} is more than a leash ({slack:g}) off the "
+                f"map (0..{size:g}). Fix the file, or set collect_env.width/height to the recorded map size."
+            )
+
+
+def import_game(
+    episode: int, game_path: Path, params: EnvParams, obstacles: np.ndarray | None = None
+) -> tuple[pd.DataFrame, dict[str, int]]:
+    """Frames of one game in the raw schema, and its label/motion statistics. With the map's
+    ``obstacles`` (K,4), a start spot whose player disc overlaps one raises."""
     g = numeric(read_csv(game_path), GAME_COLUMNS, game_path)
     if len(g) == 0:
         raise GuidepipeError(
             f"{game_path} has a header but no frames: an empty game. Remove it or re-export it."
         )
     check_labels(g, game_path)
+    check_positions(g, game_path, params)
     step = params.step_size
     robot, human = g[["P1_X", "P1_Y"]].to_numpy(), g[["P2_X", "P2_Y"]].to_numpy()
     start = start_spot(g, step)
+    if obstacles is not None and len(obstacles):
+        hit = geometry.disc_hits_rects(
+            start[None], params.radius, obstacles[None], np.ones((1, len(obstacles)), bool)
+        )
+        if hit[0]:
+            raise GuidepipeError(
+                f"{game_path}: the players' start spot ({start[0]:g}, {start[1]:g}) overlaps an obstacle of its map "
+                f"file (player radius {params.radius:g}). Check that the map file belongs to this game."
+            )
     robot_before = np.vstack([start, robot[:-1]])
     human_before = np.vstack([start, human[:-1]])
     robot_motion = motion_actions(robot - robot_before, step, game_path, "guide (P1)")
@@ -204,7 +306,7 @@ def import_game(episode: int, game_path: Path, params: EnvParams) -> tuple[pd.Da
     n = len(g)
     last = np.arange(n) == n - 1
     success = last & (g["P1_ReachedGoal"].to_numpy() == 1)
-    collision = last & ~success
+    collision = last & ~success  # check_labels: the last row reaches the goal or collides
     bumped = g["P1_Crashed"].to_numpy() == 1
     w = params.rewards
     reward = w.step + w.robot_collision * bumped + w.goal * success + w.human_collision * collision
@@ -229,14 +331,13 @@ def import_game(episode: int, game_path: Path, params: EnvParams) -> tuple[pd.Da
     return frames, stats
 
 
-def input_hash(directory: Path, games: list[int]) -> str:
+def input_hash(directory: Path, games: list[GameFiles]) -> str:
     """sha256 over the bytes of every imported CSV file, so a changed recording is noticed."""
     h = hashlib.sha256()
-    for n in games:
-        for name in (f"map_data_{n:02d}.csv", f"game_data_{n:02d}.csv"):
-            if (directory / name).is_file():  # a missing file is reported by the import itself
-                h.update(name.encode())
-                h.update((directory / name).read_bytes())
+    for files in games:
+        for path in (files.map, files.game):
+            h.update(path.name.encode())
+            h.update(path.read_bytes())
     return h.hexdigest()
 
 
@@ -245,14 +346,9 @@ def import_recordings(directory: str | Path, params: EnvParams) -> tuple[pd.Data
     directory = Path(directory)
     games = find_games(directory)
     frames, goals, obstacles, totals = [], [], [], {}
-    for n in games:
-        map_path = directory / f"map_data_{n:02d}.csv"
-        if not map_path.is_file():
-            raise GuidepipeError(
-                f"{map_path} is missing; game_data_{n:02d}.csv needs its map file beside it."
-            )
-        goal, obs = read_map(map_path)
-        game, stats = import_game(n, directory / f"game_data_{n:02d}.csv", params)
+    for files in games:
+        goal, obs = read_map(files.map, params)
+        game, stats = import_game(files.number, files.game, params, obs)
         frames.append(game)
         goals.append(goal)
         obstacles.append(obs)
@@ -263,6 +359,7 @@ def import_recordings(directory: str | Path, params: EnvParams) -> tuple[pd.Data
     mask = np.zeros((len(games), k), dtype=bool)
     for i, o in enumerate(obstacles):
         padded[i, : len(o)], mask[i, : len(o)] = o, True
-    maps = schema.maps_frame(np.array(games), np.stack(goals), padded, mask)
+    numbers = np.array([f.number for f in games])
+    maps = schema.maps_frame(numbers, np.stack(goals), padded, mask)
     summary = {"games": len(games), **totals, "input_hash": input_hash(directory, games)}
     return pd.concat(frames, ignore_index=True), maps, summary

@@ -97,7 +97,12 @@ def read_manifest(directory: Path, kind: str = "raw", name: str = "manifest.json
         raise GuidepipeError(
             f"{path} is not valid JSON ({err}); delete {directory} and make it again."
         ) from err
-    version = manifest.get("schema_version") if isinstance(manifest, dict) else None
+    if not isinstance(manifest, dict):
+        raise GuidepipeError(
+            f"{path} holds a JSON {type(manifest).__name__}, not the manifest object this guidepipe writes; "
+            f"delete {directory} and make it again."
+        )
+    version = manifest.get("schema_version")
     if version != schema.SCHEMA_VERSION or manifest.get("kind") != kind:
         raise GuidepipeError(
             f"{path} has schema version {version!r} and kind {manifest.get('kind')!r}; this guidepipe "

@@ -23,6 +23,7 @@ from guidepipe import representations
 from guidepipe.config import env_params
 from guidepipe.data import keys
 from guidepipe.data.idle import remove_idle
+from guidepipe.data.importer import find_games, input_hash
 from guidepipe.data.processed import write_processed
 from guidepipe.data.raw import RawDataset, maps_arrays, read_manifest, read_raw
 from guidepipe.data.transitions import build_transitions
@@ -47,7 +48,23 @@ def load_raw(cfg: DictConfig) -> RawDataset:
             f"was made with, or collect this one under its own name: `{make} collect.name=<new name>` and pass the "
             "same collect.name to preprocess."
         )
+    _check_recordings_unchanged(cfg, raw)
     return raw
+
+
+def _check_recordings_unchanged(cfg: DictConfig, raw: RawDataset) -> None:
+    """An import is refused once its recorded files changed (when they are still there to compare)."""
+    if cfg.collect.source != "import" or not raw.manifest.get("input_hash"):
+        return
+    folder = keys.resolve_input(cfg, cfg.collect.path)
+    if not folder.is_dir():
+        return
+    if input_hash(folder, find_games(folder)) != raw.manifest["input_hash"]:
+        raise GuidepipeError(
+            f"the recorded games in {folder} changed after {raw.path} was imported from them. Import them again "
+            f"(delete {raw.path} and run `guidepipe collect collect=import collect.path={cfg.collect.path}`), or "
+            "import the new files under another collect.name to keep both."
+        )
 
 
 def obs_chunks(

@@ -81,7 +81,17 @@ def run(cfg: DictConfig, tracker) -> dict:
     dataset = load_processed(cfg)
     run_dir = _run_dir(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
+    created = not stable.exists()
     stable.mkdir(parents=True, exist_ok=True)
+    try:
+        return _train(cfg, tracker, dataset, run_dir, stable, force)
+    except BaseException:
+        if created and stable.is_dir() and not any(stable.iterdir()):
+            stable.rmdir()  # a failed first run leaves no empty checkpoint folder (a last.pt is kept for resume)
+        raise
+
+
+def _train(cfg: DictConfig, tracker, dataset, run_dir: Path, stable: Path, force: bool) -> dict:
     resolved = OmegaConf.to_container(cfg, resolve=True)
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(resolved))
     tags = {

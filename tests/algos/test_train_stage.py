@@ -130,3 +130,16 @@ def test_train_run_is_logged_to_mlflow(compose_cfg, tmp_path):
     names = {a.path for a in client.list_artifacts(run.info.run_id)}
     assert {"config.yaml", "checkpoint", "history.json"} <= names
     assert [a.path for a in client.list_artifacts(run.info.run_id, "checkpoint")] == ["checkpoint/best.pt"]
+
+
+def test_failed_first_training_leaves_no_empty_checkpoint_folder(compose_cfg, monkeypatch):
+    cfg = compose_cfg(*FAST, "model=bc", stage="train")
+    write_processed_like(cfg)
+
+    def diverge(self, *args, **kwargs):
+        raise GuidepipeError("training diverged")
+
+    monkeypatch.setattr(Trainer, "fit", diverge)
+    with pytest.raises(GuidepipeError, match="diverged"):
+        train.run(cfg, NullTracker())
+    assert not train.checkpoint_dir(cfg).exists()

@@ -88,10 +88,58 @@ def _break(folder: Path, case: str, header: str) -> str:
     if case == "empty game":
         game.write_text(header + "\n")
         return "game_data_01.csv has a header but no frames"
+    if case == "truncated game":
+        game.write_text("\n".join(lines[:-1]) + "\n")  # the collision row is cut off
+        return "game_data_01.csv row 1 (line 3): the game ends without a terminal flag"
+    if case == "duplicate game number":
+        (folder / "game_data_1.csv").write_text(game.read_text())
+        return "both give game number 1"
+    if case == "folder named like a game":
+        (folder / "game_data_02.csv").mkdir()
+        return "game_data_02.csv is not a file"
+    if case == "player far off the map":
+        cells = lines[1].split(",")
+        cells[6] = "900"
+        lines[1] = ",".join(cells)
+        game.write_text("\n".join(lines) + "\n")
+        return "game_data_01.csv row 0 (line 2), column P2_X: 900 is more than a leash (50) off the map"
+    if case == "unreadable csv":
+        game.write_bytes(b"\xff\xfe\x00garbage")
+        return "Re-export it as comma-separated UTF-8 text"
+    the_map = folder / "map_data_01.csv"
+    map_header, map_row = the_map.read_text().splitlines()[:2]
+    values = map_row.split(",")
+    if case == "two map rows":
+        the_map.write_text("\n".join([map_header, map_row, map_row]) + "\n")
+        return "map_data_01.csv has 2 map rows"
+    if case == "goal off the map":
+        values[0] = "5000"
+        the_map.write_text(map_header + "\n" + ",".join(values) + "\n")
+        return "map_data_01.csv: the goal centre (5010, 110) is off the 400 x 300 map"
+    if case == "obstacle of negative size":
+        values[4] = "-50"
+        the_map.write_text(map_header + "\n" + ",".join(values) + "\n")
+        return "map_data_01.csv, obstacle 0: width -50 and height 40 must both be positive"
+    if case == "obstacle off the map":
+        values[2], values[3] = "900", "-500"
+        the_map.write_text(map_header + "\n" + ",".join(values) + "\n")
+        return "map_data_01.csv, obstacle 0: the rectangle at (900, -500) of size 40 x 40 lies entirely off"
+    if case == "start inside an obstacle":
+        values[2:6] = ["40", "40", "30", "30"]  # covers the start spot (50, 50) of game 01
+        the_map.write_text(map_header + "\n" + ",".join(values) + "\n")
+        return "game_data_01.csv: the players' start spot (50, 50) overlaps an obstacle"
     raise ValueError(case)
 
 
-@pytest.mark.parametrize("case", ["missing map file", "missing column", "non-number", "jump", "empty game"])
+BROKEN = [
+    "missing map file", "missing column", "non-number", "jump", "empty game", "truncated game",
+    "duplicate game number", "folder named like a game", "player far off the map", "unreadable csv",
+    "two map rows", "goal off the map", "obstacle of negative size", "obstacle off the map",
+    "start inside an obstacle",
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("case", BROKEN)
 def test_broken_input_names_file_and_row_and_writes_nothing(games, recorded, compose_cfg, tmp_path, case):
     fragment = _break(games, case, recorded.GAME_HEADER)
     with pytest.raises(GuidepipeError) as err:
@@ -107,6 +155,17 @@ def test_broken_input_names_file_and_row_and_writes_nothing(games, recorded, com
 def test_dragged_guide_moves_one_step_so_a_drag_is_not_a_jump(games):
     frames, _, _ = import_recordings(games, PARAMS)
     assert frames.dragged.sum() == 1  # row 4 of game 0: labelled left, moved down with the human
+
+
+def test_game_numbers_need_not_be_zero_padded(recorded, tmp_path):
+    folder = tmp_path / "rec"
+    recorded.write_game(folder, 7, recorded.success_game())
+    for name in ("game_data_07.csv", "map_data_07.csv"):
+        (folder / name).rename(folder / name.replace("_07", "_7"))
+    recorded.write_game(folder, 12, recorded.success_game())
+    frames, maps, summary = import_recordings(folder, PARAMS)
+    assert sorted(frames.episode.unique()) == maps.episode.tolist() == [7, 12]
+    assert summary["games"] == 2
 
 
 def test_missing_folder_and_no_games(tmp_path):
@@ -132,3 +191,14 @@ def test_shared_recordings(compose_cfg):
     # Move labels without motion: the 9 collision frames (the other 5 of the issue's 14 are row-0
     # first steps, which show motion once the start spot is taken from the guide).
     assert imp["human_move_label_without_motion"] == imp["human_collision_frames"] == 9
+
+
+def test_preprocess_refuses_an_import_whose_recordings_changed(games, compose_cfg):
+    from guidepipe.stages import preprocess
+
+    cfg = compose_cfg("collect=import", f"collect.path={games}", "repr=world", stage="preprocess")
+    collect.run(cfg, NullTracker())
+    game = games / "game_data_00.csv"
+    game.write_text(game.read_text().replace("12:00:00", "12:00:01", 1))
+    with pytest.raises(GuidepipeError, match="changed after .* was imported from them"):
+        preprocess.run(cfg, NullTracker())

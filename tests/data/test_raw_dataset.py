@@ -42,6 +42,13 @@ def test_wrong_schema_version(written):
         read_raw(target)
 
 
+def test_manifest_that_is_not_an_object(written):
+    target, _ = written
+    (target / "manifest.json").write_text("[]")
+    with pytest.raises(GuidepipeError, match="holds a JSON list, not the manifest object"):
+        read_raw(target)
+
+
 def test_truncated_parquet(written):
     target, _ = written
     data = (target / "frames.parquet").read_bytes()
