@@ -1,8 +1,8 @@
 """``guidepipe STAGE [-m] [key=value ...]``: compose conf/ with Hydra, then run one stage.
 
-Overrides are validated against the typed schemas before any work: a misspelt key or a wrong
-type exits with status 2 and a one-paragraph message. Heavy libraries are imported lazily so
-``guidepipe --help`` stays fast.
+Overrides are validated against the typed schemas and the range table (guidepipe/validation.py)
+before any work: a misspelt key, a wrong type or an out-of-range value exits with status 2 and a
+one-paragraph message. Heavy libraries are imported lazily so ``guidepipe --help`` stays fast.
 """
 
 from __future__ import annotations
@@ -35,6 +35,19 @@ def print_help() -> None:
     )
 
 
+# Older spellings (the recordings' README uses them) -> the config keys they mean.
+ALIASES = {"source": "collect", "import.path": "collect.path"}
+
+
+def expand_aliases(overrides: list[str]) -> list[str]:
+    """``source=import import.path=P`` -> ``collect=import collect.path=P``; other overrides unchanged."""
+    out = []
+    for item in overrides:
+        key, sep, value = item.partition("=")
+        out.append(f"{ALIASES[key]}={value}" if sep and key in ALIASES else item)
+    return out
+
+
 def _single_values(overrides: list[str]) -> list[list[str]]:
     """Override lists to validate: a sweep ``k=a,b`` is checked value by value."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -63,13 +76,14 @@ def _config_message(stage: str, err: Exception) -> str:
     )
 
 
-def compose(stage: str, overrides: list[str], multirun: bool = False):
-    """Compose and validate the config; raises ConfigError with a one-paragraph message."""
+def compose(stage: str, overrides: list[str], multirun: bool = False, ranges: bool = True):
+    """Compose and validate the config (keys, types, ranges); raises ConfigError with a one-paragraph message."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
     from guidepipe.config import register_configs
+    from guidepipe.validation import check_ranges
 
     register_configs()
     GlobalHydra.instance().clear()
@@ -81,13 +95,15 @@ def compose(stage: str, overrides: list[str], multirun: bool = False):
         raise ConfigError(_config_message(stage, err)) from err
     finally:
         GlobalHydra.instance().clear()
+    for cfg in cfgs if ranges else ():  # every value of a sweep, before the first job starts
+        check_ranges(cfg)
     return cfgs[0]
 
 
 def show_stage_help(stage: str, overrides: list[str]) -> None:
     from omegaconf import OmegaConf
 
-    cfg = compose(stage, overrides)
+    cfg = compose(stage, overrides, ranges=False)  # help shows the values, even out-of-range ones
     print(f"guidepipe {stage}: {SUMMARIES[stage]}\n")
     sections = SECTIONS[stage] or [k for k in cfg if k != "stage"]
     print(OmegaConf.to_yaml({k: cfg[k] for k in sections}, resolve=False))
@@ -131,7 +147,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"error: unknown stage '{stage}'. Stages: {', '.join(STAGES)}. {USAGE}", file=sys.stderr)
         sys.exit(2)
     multirun = any(a in ("-m", "--multirun") for a in rest)
-    overrides = [a for a in rest if a not in ("-m", "--multirun")]
+    overrides = expand_aliases([a for a in rest if a not in ("-m", "--multirun")])
     try:
         if any(a in ("-h", "--help") for a in overrides):
             show_stage_help(stage, [a for a in overrides if a not in ("-h", "--help")])

@@ -50,3 +50,20 @@ def test_bad_sweep_value_is_refused_before_the_sweep():
 def test_unknown_stage_exits_2():
     result = guidepipe("trian")
     assert result.returncode == 2 and "collect" in result.stderr
+
+
+def test_stage_help_shows_out_of_range_values_instead_of_refusing_them():
+    result = guidepipe("train", "train.epochs=0", "--help")
+    assert result.returncode == 0 and "epochs: 0" in result.stdout
+
+
+def test_the_recordings_readme_spelling_imports_like_collect_import():
+    from guidepipe.cli import expand_aliases
+
+    assert expand_aliases(["source=import", "import.path=../x", "collect.games=3"]) == [
+        "collect=import",
+        "collect.path=../x",
+        "collect.games=3",
+    ]
+    result = guidepipe("collect", "source=import", "import.path=/no/such/folder", "--help")
+    assert result.returncode == 0 and "source: import" in result.stdout and "/no/such/folder" in result.stdout

@@ -1,0 +1,234 @@
+"""Range checks of the composed config: out-of-range values are refused before any work.
+
+The typed schemas (guidepipe/config.py) catch misspelt keys and wrong types; ``check_ranges`` catches
+values of the right type that no stage can use (``train.batch_size=0``, ``collect.seed=-1``). The
+checks are one declarative table, ``RULES``: a key path, a predicate and the allowed range in words.
+A path may step into every entry of a list with ``[]`` (``collect.skills[].weight``). Called by
+``guidepipe.cli.compose`` on every composed config (each value of a sweep too); some stages check a
+few of these values again for callers that bypass the CLI.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from omegaconf import DictConfig, ListConfig, OmegaConf
+
+from guidepipe.errors import ConfigError
+
+DEVICE_RE = re.compile(r"auto|cpu|cuda(:\d+)?|mps")
+
+
+@dataclass(frozen=True)
+class Rule:
+    """``key`` must satisfy ``ok(value, parent)``; ``allowed`` completes "it must be ..."."""
+
+    key: str  # dotted path; ``[]`` stands for every entry of a list
+    ok: Callable[[Any, Any], bool]  # (value, the node holding it) -> allowed?
+    allowed: str | Callable[[Any], str]  # words, or words from the node holding the value
+    when: Callable[[DictConfig], bool] | None = None  # the rule applies only when this holds
+    choice: bool = False  # a set of names rather than a numeric range (changes the wording)
+
+
+def _number(value: Any, integer: bool) -> bool:
+    if isinstance(value, bool):
+        return False
+    if integer:
+        return isinstance(value, int)
+    return isinstance(value, int | float) and math.isfinite(value)
+
+
+def _kind(integer: bool) -> str:
+    return "an integer" if integer else "a number"
+
+
+def _why(what: str) -> str:
+    return f" ({what})" if what else ""
+
+
+def at_least(key: str, low: float, what: str = "", integer: bool = False, **kw) -> Rule:
+    return Rule(
+        key,
+        lambda v, _: _number(v, integer) and v >= low,
+        f"{_kind(integer)} >= {low}{_why(what)}",
+        **kw,
+    )
+
+
+def above(key: str, low: float, what: str = "", integer: bool = False, **kw) -> Rule:
+    return Rule(
+        key, lambda v, _: _number(v, integer) and v > low, f"{_kind(integer)} > {low}{_why(what)}", **kw
+    )
+
+
+def within(
+    key: str, low: float, high: float, what: str = "", low_open: bool = False, high_open: bool = False
+) -> Rule:
+    def ok(v, _):
+        if not _number(v, False):
+            return False
+        return (v > low if low_open else v >= low) and (v < high if high_open else v <= high)
+
+    brackets = f"{'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
+    return Rule(key, ok, f"a number in {brackets}{_why(what)}")
+
+
+def one_of(key: str, choices: tuple[str, ...], what: str = "", **kw) -> Rule:
+    return Rule(key, lambda v, _: v in choices, f"one of {', '.join(choices)}{_why(what)}", choice=True, **kw)
+
+
+def every_entry(key: str, low: int, what: str = "", non_empty: bool = False) -> Rule:
+    """A list of integers, each >= ``low`` (and at least one entry if ``non_empty``)."""
+
+    def ok(v, _):
+        entries = list(v)
+        return (bool(entries) or not non_empty) and all(_number(x, True) and x >= low for x in entries)
+
+    prefix = "a non-empty list" if non_empty else "a list"
+    return Rule(key, ok, f"{prefix} of integers, each >= {low}{_why(what)}")
+
+
+def _scripted(cfg: DictConfig) -> bool:
+    return cfg.collect.source == "scripted"
+
+
+def _env_rules(s: str) -> list[Rule]:
+    """``env`` and ``collect_env`` share the EnvConfig schema."""
+    return [
+        above(f"{s}.width", 0, "map width"),
+        above(f"{s}.height", 0, "map height"),
+        above(f"{s}.radius", 0, "player radius"),
+        at_least(f"{s}.wall_margin", 0),
+        above(f"{s}.step_size", 0, "distance moved per step"),
+        above(f"{s}.leash", 0, "leash length"),
+        at_least(f"{s}.max_steps", 1, "step limit of a game", integer=True),
+        above(f"{s}.goal_radius", 0),
+        at_least(f"{s}.n_obstacles", 0, integer=True),
+        above(f"{s}.obstacle_min", 0, "smallest obstacle side"),
+        Rule(
+            f"{s}.obstacle_max",
+            lambda v, env: _number(v, False) and v >= env.obstacle_min,
+            lambda env: f"a number >= {s}.obstacle_min, here {env.obstacle_min} (the largest obstacle side)",
+        ),
+        within(f"{s}.gamma", 0, 1, "discount factor", low_open=True),
+    ]
+
+
+RULES: tuple[Rule, ...] = (
+    at_least("seed", 0, integer=True),
+    *_env_rules("env"),
+    *_env_rules("collect_env"),
+    within("human.epsilon", 0, 1, "probability of a random action"),
+    within("human.hesitate", 0, 1, "probability of ignoring a taut leash"),
+    within("human.pull_away", 0, 1, "probability of stepping away from the pull"),
+    at_least("human.follow_steps", 0, integer=True),
+    at_least("human.taut_margin", 0),
+    above("agent.temperature", 0, "1 samples the policy as trained, lower sharpens it"),
+    one_of("collect.source", ("scripted", "import"), "e.g. collect=import"),
+    at_least("collect.games", 1, "the scripted source needs at least one game", integer=True, when=_scripted),
+    at_least("collect.seed", 0, integer=True),
+    at_least("collect.max_steps", 1, "step limit of a collected game", integer=True),
+    every_entry("collect.obstacle_counts", 0, "obstacles per map; empty: collect_env.n_obstacles"),
+    Rule(
+        "collect.skills",
+        lambda v, _: len(v) > 0,
+        "a non-empty list (the scripted guide needs at least one skill level)",
+        when=_scripted,
+    ),
+    at_least("collect.skills[].weight", 0, "mixing weight of the skill level"),
+    within("collect.skills[].pause_prob", 0, 1, "probability of starting a pause"),
+    within("collect.skills[].wrong_move_prob", 0, 1, "probability of a random move"),
+    at_least("collect.skills[].pause_len", 0, "mean pause length in steps", integer=True),
+    at_least("collect.skills[].clearance", 0),
+    at_least("collect.skills[].carrot_ahead", 0),
+    within(
+        "preprocess.val_fraction",
+        0,
+        1,
+        "train needs both training and validation rows",
+        low_open=True,
+        high_open=True,
+    ),
+    at_least("preprocess.seed", 0, integer=True),
+    one_of("model.name", ("bc", "afbc"), "model=bc or model=afbc"),
+    every_entry("model.hidden", 1, "widths of the policy's hidden layers", non_empty=True),
+    at_least("model.critic_width", 1, "width of the critic's hidden layers", integer=True),
+    one_of("model.filter", ("exp", "binary", "none"), "none is plain BC"),
+    at_least("model.beta", 0),
+    above("model.w_max", 0, "cap of the filter weight"),
+    within("model.target_update", 0, 1, "Polyak rate of the critic's target network", low_open=True),
+    above("model.critic_lr", 0),
+    at_least("train.epochs", 1, "the number of passes over the training set", integer=True),
+    at_least("train.batch_size", 1, "the number of samples per update", integer=True),
+    above("train.lr", 0, "learning rate"),
+    above("train.keyframe_weight", 0, "1: every row weighs the same"),
+    within("train.ema", 0, 1, "0 turns weight averaging off, e.g. 0.998", high_open=True),
+    at_least("train.weight_decay", 0),
+    at_least(
+        "train.patience", 0, "epochs without improvement before stopping; 0: never stop early", integer=True
+    ),
+    at_least("train.seed", 0, integer=True),
+    at_least("train.threads", 0, "0: every core this process may use", integer=True),
+    at_least("train.max_updates_per_epoch", 0, "0: a full pass over the training set", integer=True),
+    Rule(
+        "train.device",
+        lambda v, _: isinstance(v, str) and DEVICE_RE.fullmatch(v) is not None,
+        "one of auto, cpu, cuda, cuda:N, mps (auto: cuda when present, else cpu)",
+        choice=True,
+    ),
+    at_least("evaluate.games", 1, "games per suite", integer=True),
+    every_entry("evaluate.suites", 0, "obstacle counts, one suite each", non_empty=True),
+    at_least("evaluate.seed", 0, integer=True),
+    at_least("evaluate.gifs", 0, integer=True),
+)
+
+
+def _shown(value: Any) -> str:
+    if isinstance(value, DictConfig | ListConfig):
+        value = OmegaConf.to_container(value, resolve=True)
+    if isinstance(value, list):
+        return "[" + ",".join(_shown(v) for v in value) + "]"
+    return str(value)
+
+
+def _lookup(cfg: DictConfig, key: str):
+    """``(shown key, value, parent node)`` for every value ``key`` names (``[]``: each list entry)."""
+    head, sep, rest = key.partition("[].")
+    if not sep:
+        parent_key, _, leaf = key.rpartition(".")
+        parent = OmegaConf.select(cfg, parent_key) if parent_key else cfg
+        if parent is not None and leaf in parent:
+            yield key, parent[leaf], parent
+        return
+    for i, item in enumerate(OmegaConf.select(cfg, head) or []):
+        yield from ((f"{head}[{i}].{k}", v, p) for k, v, p in _lookup(item, rest))
+
+
+def violations(cfg: DictConfig, rules: tuple[Rule, ...] = RULES) -> list[str]:
+    """One sentence per out-of-range value, in table order."""
+    found = []
+    for rule in rules:
+        if rule.when is not None and not rule.when(cfg):
+            continue
+        for key, value, parent in _lookup(cfg, rule.key):
+            if not rule.ok(value, parent):
+                problem = "is not allowed" if rule.choice else "is out of range"
+                allowed = rule.allowed(parent) if callable(rule.allowed) else rule.allowed
+                found.append(f"{key}={_shown(value)} {problem}: it must be {allowed}")
+    return found
+
+
+def check_ranges(cfg: DictConfig) -> None:
+    """Raise ConfigError naming every out-of-range value of ``cfg`` (one paragraph)."""
+    found = violations(cfg)
+    if not found:
+        return
+    stage = OmegaConf.select(cfg, "stage", default="STAGE")
+    which = "override" if len(found) == 1 else "overrides"
+    raise ConfigError(
+        "; ".join(found) + f". Fix the {which} (`guidepipe {stage} --help` lists every key with its default)."
+    )

@@ -1,0 +1,195 @@
+"""Out-of-range config values are refused at compose, before any work (guidepipe/validation.py)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from omegaconf import OmegaConf
+
+from guidepipe.algos.trainer import pick_device
+from guidepipe.cli import compose
+from guidepipe.errors import ConfigError, GuidepipeError
+from guidepipe.stages import STAGES
+from guidepipe.validation import RULES
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+SKIP_GROUPS = {"hydra"}  # launcher configs compose only with their plugin (tests/test_tracking.py)
+
+
+def _options():
+    """Every group option in conf/, experiments included; env files also as collect_env."""
+    for group in sorted(p for p in CONF.iterdir() if p.is_dir() and p.name not in SKIP_GROUPS):
+        for yaml in sorted(group.glob("*.yaml")):
+            yield f"{group.name}={yaml.stem}"
+            if group.name == "env":
+                yield f"env@collect_env={yaml.stem}"
+
+
+@pytest.mark.parametrize("stage", STAGES)
+def test_defaults_pass(stage):
+    assert compose(stage, []).stage == stage
+
+
+@pytest.mark.parametrize("override", list(_options()))
+def test_every_conf_option_passes(override):
+    compose("all", [override])
+
+
+def test_every_experiment_is_checked():
+    assert {o for o in _options() if o.startswith("experiment=")} >= {
+        "experiment=smoke",
+        "experiment=recordings",
+    }
+
+
+def test_every_rule_names_a_key_of_the_schema():
+    cfg = compose("collect", [])
+    for rule in RULES:  # a typo in the table would silently check nothing
+        assert OmegaConf.select(cfg, rule.key.replace("[]", ".0")) is not None, rule.key
+
+
+BAD = [
+    ("seed=-3", "seed=-3"),
+    ("collect.seed=-1", "collect.seed=-1"),
+    ("collect.max_steps=0", "collect.max_steps=0"),
+    ("collect.games=0", "collect.games=0"),
+    ("collect.obstacle_counts=[-1]", "collect.obstacle_counts=[-1]"),
+    ("collect.obstacle_counts=[0,-2]", "collect.obstacle_counts=[0,-2]"),
+    ("collect.skills.1.pause_prob=1.5", "collect.skills[1].pause_prob=1.5"),
+    ("collect.skills.0.weight=-1", "collect.skills[0].weight=-1"),
+    ("collect.skills.2.wrong_move_prob=-0.1", "collect.skills[2].wrong_move_prob=-0.1"),
+    ("collect.skills.0.pause_len=-1", "collect.skills[0].pause_len=-1"),
+    ("collect.skills.0.clearance=-1", "collect.skills[0].clearance"),
+    ("collect.skills.0.carrot_ahead=-1", "collect.skills[0].carrot_ahead"),
+    ("collect.skills=[]", "collect.skills=[]"),
+    ("collect.source=scraped", "collect.source=scraped"),
+    ("env.leash=-5", "env.leash=-5"),
+    ("env.max_steps=0", "env.max_steps=0"),
+    ("env.width=0", "env.width=0"),
+    ("env.gamma=1.5", "env.gamma=1.5"),
+    ("env.gamma=0", "env.gamma=0"),
+    ("env.obstacle_min=0", "env.obstacle_min=0"),
+    ("env.obstacle_min=200", "env.obstacle_max=100"),
+    ("env.n_obstacles=-1", "env.n_obstacles=-1"),
+    ("env.wall_margin=-1", "env.wall_margin"),
+    ("collect_env.step_size=0", "collect_env.step_size=0"),
+    ("collect_env.goal_radius=-1", "collect_env.goal_radius"),
+    ("human.epsilon=1.2", "human.epsilon=1.2"),
+    ("human.hesitate=-0.1", "human.hesitate=-0.1"),
+    ("human.pull_away=2", "human.pull_away"),
+    ("human.follow_steps=-1", "human.follow_steps=-1"),
+    ("human.taut_margin=-1", "human.taut_margin"),
+    ("agent.temperature=0", "agent.temperature=0"),
+    ("preprocess.val_fraction=0", "preprocess.val_fraction=0"),
+    ("preprocess.val_fraction=1", "preprocess.val_fraction=1"),
+    ("preprocess.seed=-1", "preprocess.seed=-1"),
+    ("model.name=foo", "model.name=foo"),
+    ("model.hidden=[]", "model.hidden=[]"),
+    ("model.hidden=[64,0]", "model.hidden=[64,0]"),
+    ("model.critic_width=-8", "model.critic_width=-8"),
+    ("model.filter=soft", "model.filter=soft"),
+    ("model.beta=-1", "model.beta"),
+    ("model.w_max=0", "model.w_max=0"),
+    ("model.target_update=0", "model.target_update=0"),
+    ("model.target_update=1.5", "model.target_update=1.5"),
+    ("model.critic_lr=0", "model.critic_lr=0"),
+    ("train.epochs=0", "train.epochs=0"),
+    ("train.batch_size=0", "train.batch_size=0"),
+    ("train.lr=-1", "train.lr=-1"),
+    ("train.lr=inf", "train.lr=inf"),
+    ("train.keyframe_weight=-1", "train.keyframe_weight=-1"),
+    ("train.ema=1", "train.ema=1"),
+    ("train.weight_decay=-0.1", "train.weight_decay"),
+    ("train.patience=-1", "train.patience=-1"),
+    ("train.seed=-1", "train.seed=-1"),
+    ("train.threads=-2", "train.threads=-2"),
+    ("train.max_updates_per_epoch=-1", "train.max_updates_per_epoch=-1"),
+    ("train.device=foo", "train.device=foo"),
+    ("train.device=cuda:x", "train.device=cuda:x"),
+    ("evaluate.games=0", "evaluate.games=0"),
+    ("evaluate.suites=[]", "evaluate.suites=[]"),
+    ("evaluate.suites=[-1]", "evaluate.suites=[-1]"),
+    ("evaluate.seed=-1", "evaluate.seed=-1"),
+    ("evaluate.gifs=-1", "evaluate.gifs=-1"),
+]
+
+
+@pytest.mark.parametrize(("override", "named"), BAD, ids=[b[0] for b in BAD])
+def test_out_of_range_values_are_refused(override, named):
+    with pytest.raises(ConfigError) as err:
+        compose("train", [override])
+    message = str(err.value)
+    assert named in message and "it must be" in message
+    assert "\n" not in message  # one paragraph
+    assert "guidepipe train --help" in message
+
+
+def test_every_violation_is_listed_in_one_paragraph():
+    with pytest.raises(ConfigError) as err:
+        compose("train", ["train.epochs=0", "train.lr=-1", "evaluate.suites=[]"])
+    message = str(err.value)
+    assert "train.epochs=0" in message and "train.lr=-1" in message and "evaluate.suites=[]" in message
+    assert "\n" not in message and "Fix the overrides" in message
+
+
+def test_good_edges_pass():
+    compose(
+        "train",
+        [
+            "train.ema=0",
+            "train.patience=0",
+            "train.device=cuda:1",  # a valid name: whether the machine has it is checked at run time
+            "human.epsilon=1",
+            "env.gamma=1",
+            "env.obstacle_min=100",
+            "model.target_update=1",
+            "preprocess.val_fraction=0.99",
+            "collect.obstacle_counts=[]",
+        ],
+    )
+
+
+def test_games_may_be_zero_for_an_import():
+    assert compose("collect", ["collect=import"]).collect.games == 0  # the import reads every recording
+
+
+def test_a_bad_sweep_value_is_refused():
+    with pytest.raises(ConfigError, match=r"train\.batch_size=0"):
+        compose("train", ["train.batch_size=64,0"], multirun=True)
+
+
+def _machine_has(device: str) -> bool:
+    if device == "mps":
+        return torch.backends.mps.is_available()
+    return torch.cuda.is_available() and int(device.partition(":")[2] or 0) < torch.cuda.device_count()
+
+
+@pytest.mark.parametrize("device", ["cuda", "cuda:3", "mps"])
+def test_a_missing_device_names_train_device(device):
+    if _machine_has(device):
+        pytest.skip(f"this machine has {device}")
+    with pytest.raises(GuidepipeError, match=f"train.device={device}") as err:
+        pick_device(device)
+    assert "train.device=auto" in str(err.value) and "train.device=cpu" in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_cpu_and_auto_devices():
+    assert pick_device("cpu").type == "cpu"
+    assert pick_device("auto").type in ("cpu", "cuda")
+
+
+def test_cli_refuses_zero_epochs_before_any_work(tmp_path):
+    result = subprocess.run(
+        [sys.executable, "-m", "guidepipe.cli", "train", "train.epochs=0", f"paths.root={tmp_path}"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=120,
+    )
+    assert result.returncode == 2
+    assert "train.epochs=0" in result.stderr and "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1  # one paragraph
+    assert not (tmp_path / "outputs").exists()  # no run folder, no checkpoints, no MLflow database
