@@ -97,6 +97,7 @@ class ReprConfig:
     max_obstacles: int = 6
     history: int = 0  # steps of motion history in the features (lidar, world, egocentric; 0: one frame)
     human_clearance: bool = False  # the human's free run along each axis appended (lidar, world, egocentric)
+    route: bool = False  # where the map's shortest clear path from the human leads (representations/route.py)
 
 
 @dataclass

@@ -7,3 +7,4 @@ pixel_height: 75
 max_obstacles: 6
 history: 0  # steps of the players' past moves appended to the features (guidepipe/representations/history.py)
 human_clearance: false  # the human's free run left/right/up/down appended (guidepipe/representations/clearance.py)
+route: true  # append the map route hint (4 features, guidepipe/representations/route.py); false: the paper's lidar

@@ -7,3 +7,4 @@ pixel_height: 75
 max_obstacles: 6
 history: 0  # pixel features are images: no motion history
 human_clearance: false  # images: no appended features
+route: false  # images: no appended features

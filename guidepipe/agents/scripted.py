@@ -1,7 +1,7 @@
 """The scripted guide: stands in for the sighted person when ``collect`` plays two-player games.
 
 At reset it draws each game's skill level from the mixture and plans a distance field per game
-(guidepipe.agents.planning). Each step it looks up the carrot on the human's path (about
+(guidepipe.env.planning). Each step it looks up the carrot on the human's path (about
 ``leash + carrot_ahead`` ahead, in the human's line of sight) and takes the action whose resulting
 robot position, simulated with the env's own rules against the human's predictable move, is
 closest to the point on the ray toward the carrot at least ``leash + carrot_ahead`` out, so the
@@ -22,8 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from guidepipe.agents import planning
-from guidepipe.env import geometry
+from guidepipe.env import geometry, planning
 from guidepipe.env.core import blocked, step_with_human
 from guidepipe.env.human import toward
 from guidepipe.env.params import DIRECTIONS, N_ACTIONS, STAY, EnvParams, State

@@ -101,7 +101,7 @@ def _differences(meta_a: dict, meta_b: dict) -> list[str]:
     if diffs and meta_a.get("name") != meta_b.get("name"):
         return diffs
     uses = REGISTRY[meta_a["name"]].uses if meta_a.get("name") in REGISTRY else ()
-    for key in (*uses, "history", "human_clearance"):
+    for key in (*uses, "history", "human_clearance", "route"):
         a, b = meta_a.get("options", {}).get(key, 0), meta_b.get("options", {}).get(key, 0)
         if a != b:
             diffs.append(f"options.{key}: {a!r} vs {b!r}")

@@ -19,12 +19,14 @@ from guidepipe.errors import GuidepipeError
 from guidepipe.representations.clearance import N_FEATURES as CLEARANCE_FEATURES
 from guidepipe.representations.clearance import human_clearance
 from guidepipe.representations.history import COLUMNS, FEATURES_PER_STEP, motion_features
+from guidepipe.representations.route import N_FEATURES as ROUTE_FEATURES
+from guidepipe.representations.route import route_hint
 
 SCHEMA_VERSION = 2  # 2: lidar rays see through the goal / human disc they start in
 
 
 # Options newer than some stored metadata: missing means the default.
-OPTIONAL = ("history", "human_clearance")
+OPTIONAL = ("history", "human_clearance", "route")
 
 
 @dataclass(frozen=True)
@@ -39,6 +41,8 @@ class Options:
     history: int = 0  # steps of motion history appended to the features (guidepipe.representations.history)
     # the human's free run along each axis appended (guidepipe.representations.clearance)
     human_clearance: bool = False
+    # where the map's shortest clear path from the human leads (guidepipe.representations.route)
+    route: bool = False
 
     @classmethod
     def from_cfg(cls, cfg_like: Any) -> Options:
@@ -117,11 +121,12 @@ class Representation:
         self.options = options
         self.geometry = geometry
         self._setup()
-        if (options.history or options.human_clearance) and len(self.frame_shape()) != 1:
+        if (options.history or options.human_clearance or options.route) and len(self.frame_shape()) != 1:
             raise GuidepipeError(
-                f"repr.history={options.history} / repr.human_clearance={options.human_clearance} need flat "
-                f"features, but {self.name} features have shape {self.frame_shape()}; set both off with "
-                f"{self.name} (history=0, human_clearance=false), or use a flat repr (lidar, world, egocentric)."
+                f"repr.history={options.history} / repr.human_clearance={options.human_clearance} / "
+                f"repr.route={options.route} need flat features, but {self.name} features have shape "
+                f"{self.frame_shape()}; set them off with {self.name} (history=0, human_clearance=false, "
+                "route=false), or use a flat repr (lidar, world, egocentric)."
             )
 
     def _setup(self) -> None:
@@ -137,8 +142,11 @@ class Representation:
 
     @property
     def extras(self) -> int:
-        """Number of features appended to the frame's own: human clearance, then motion history."""
-        return CLEARANCE_FEATURES * self.options.human_clearance + FEATURES_PER_STEP * self.options.history
+        """Number of features appended to the frame's own: human clearance, route hint, motion history."""
+        o = self.options
+        return (
+            CLEARANCE_FEATURES * o.human_clearance + ROUTE_FEATURES * o.route + FEATURES_PER_STEP * o.history
+        )
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -153,6 +161,8 @@ class Representation:
         parts = [own]
         if o.human_clearance:
             parts.append(human_clearance(state, g.radius, g.wall_margin, g.width, g.height, o.max_range))
+        if o.route:
+            parts.append(route_hint(g.env_params(), state))
         if o.history:
             if past is None or np.shape(past) != (state.batch_size, o.history, COLUMNS):
                 raise GuidepipeError(
@@ -185,11 +195,15 @@ class Representation:
     def _extra_geometry_fields(self) -> tuple[str, ...]:
         extra = ("radius", "wall_margin", "width", "height") if self.options.human_clearance else ()
         extra += ("step_size",) if self.options.history else ()
+        if self.options.route:  # the planner's lattice, discs, goal region and leash
+            extra += ("width", "height", "radius", "wall_margin", "step_size", "leash", "goal_radius")
+        extra = tuple(dict.fromkeys(extra))
         return tuple(k for k in extra if k not in self.geometry_fields)
 
     def __repr__(self) -> str:
         used = ", ".join(
-            f"{key}={getattr(self.options, key)}" for key in (*self.uses, "history", "human_clearance")
+            f"{key}={getattr(self.options, key)}"
+            for key in (*self.uses, "history", "human_clearance", "route")
         )
         return f"{type(self).__name__}({used}) -> {self.shape} {np.dtype(self.dtype).name}"
 

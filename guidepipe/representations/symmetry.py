@@ -19,9 +19,12 @@ SWAP_X = np.array([RIGHT, LEFT, UP, DOWN, STAY])
 SWAP_Y = np.array([LEFT, RIGHT, DOWN, UP, STAY])
 
 
-def lidar_symmetries(n_rays: int, history: int = 0, clearance: bool = False) -> list[Symmetry]:
+def lidar_symmetries(
+    n_rays: int, history: int = 0, clearance: bool = False, route: bool = False
+) -> list[Symmetry]:
     """Identity, left-right, top-bottom and both mirrors of the lidar features (3 channels + offset,
-    then ``history`` steps of the human's moves, dx dy per step).
+    then the human's clearance, the route hint's two offsets, ``history`` steps of the human's
+    moves, dx dy per step).
 
     Ray k points at angle 2 pi k / n. A left-right mirror sends angle a to pi - a (ray n/2 - k),
     a top-bottom mirror sends a to -a (ray n - k). Left-right needs an even ray count. Mirrors
@@ -33,9 +36,10 @@ def lidar_symmetries(n_rays: int, history: int = 0, clearance: bool = False) -> 
         ray_maps["x"] = (n_rays // 2 - k) % n_rays
         ray_maps["xy"] = (n_rays // 2 + k) % n_rays
     free = 3 * n_rays + 2 + np.arange(4 if clearance else 0)  # clearance left, right, up, down
-    moves = 3 * n_rays + 2 + len(free) + np.arange(0, 2 * history, 2)  # x index of each move
-    vectors = np.concatenate([[3 * n_rays], moves])  # x index of the goal offset and of each move
-    size = 3 * n_rays + 2 + len(free) + 2 * history
+    hint = 3 * n_rays + 2 + len(free) + np.arange(0, 4 if route else 0, 2)  # x index of each route offset
+    moves = 3 * n_rays + 2 + len(free) + 2 * len(hint) + np.arange(0, 2 * history, 2)  # x index of each move
+    vectors = np.concatenate([[3 * n_rays], hint, moves])  # x index of every 2-D offset
+    size = 3 * n_rays + 2 + len(free) + 2 * len(hint) + 2 * history
     out = []
     for name, rays in ray_maps.items():
         index = np.concatenate([rays + c * n_rays for c in range(3)] + [np.arange(3 * n_rays, size)])
@@ -61,5 +65,6 @@ def symmetries(meta: dict) -> list[Symmetry] | None:
             int(options["n_rays"]),
             int(options.get("history", 0)),
             bool(options.get("human_clearance", False)),
+            bool(options.get("route", False)),
         )
     return None

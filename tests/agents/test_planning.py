@@ -1,12 +1,11 @@
-"""The planner's distance field, its lookups and the carrot (guidepipe.agents.planning)."""
+"""The planner's distance field, its lookups and the carrot (guidepipe.env.planning)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from guidepipe.agents import planning
-from guidepipe.env import geometry
+from guidepipe.env import geometry, planning
 from guidepipe.env.maps import sample_maps
 from guidepipe.env.params import DOWN, LEFT, RIGHT, UP, EnvParams
 
