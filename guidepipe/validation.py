@@ -111,8 +111,11 @@ def _env_rules(s: str) -> list[Rule]:
         above(f"{s}.obstacle_min", 0, "smallest obstacle side"),
         Rule(
             f"{s}.obstacle_max",
-            lambda v, env: _number(v, False) and v >= env.obstacle_min,
-            lambda env: f"a number >= {s}.obstacle_min, here {env.obstacle_min} (the largest obstacle side)",
+            lambda v, env: _number(v, False) and math.floor(v) >= math.ceil(env.obstacle_min),
+            lambda env: (
+                f"a number that leaves a whole side length between {s}.obstacle_min ({env.obstacle_min}) "
+                "and itself (obstacle sides are whole units drawn from that range)"
+            ),
         ),
         within(f"{s}.gamma", 0, 1, "discount factor", low_open=True),
     ]

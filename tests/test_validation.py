@@ -126,6 +126,13 @@ def test_out_of_range_values_are_refused(override, named):
     assert "guidepipe train --help" in message
 
 
+def test_obstacle_bounds_must_leave_a_whole_side():
+    with pytest.raises(ConfigError) as err:
+        compose("train", ["env.obstacle_min=30.2", "env.obstacle_max=30.5"])
+    assert "env.obstacle_max=30.5" in str(err.value) and "whole" in str(err.value)
+    compose("train", ["env.obstacle_min=30.2", "env.obstacle_max=31"])
+
+
 def test_every_violation_is_listed_in_one_paragraph():
     with pytest.raises(ConfigError) as err:
         compose("train", ["train.epochs=0", "train.lr=-1", "evaluate.suites=[]"])

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from guidepipe.env.params import EnvParams
+from guidepipe.env.params import EnvParams, obstacle_sides
 
 
 @dataclass(frozen=True)
@@ -92,9 +92,10 @@ def _free_point(params: EnvParams, obstacles: np.ndarray, rng: np.random.Generat
 
 def sample_map(params: EnvParams, n_obstacles: int, rng: np.random.Generator):
     """One solvable map: (start, goal, obstacles (n_obstacles,4)). Integer coordinates, like the recordings."""
+    low, high = obstacle_sides(params)
     while True:
-        w = rng.integers(int(params.obstacle_min), int(params.obstacle_max) + 1, size=n_obstacles)
-        h = rng.integers(int(params.obstacle_min), int(params.obstacle_max) + 1, size=n_obstacles)
+        w = rng.integers(low, high + 1, size=n_obstacles)
+        h = rng.integers(low, high + 1, size=n_obstacles)
         x = rng.integers(0, np.maximum(int(params.width) - w, 0) + 1)
         y = rng.integers(0, np.maximum(int(params.height) - h, 0) + 1)
         obstacles = np.stack([x, y, w, h], axis=1).astype(float).reshape(n_obstacles, 4)

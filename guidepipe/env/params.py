@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,6 +52,12 @@ class EnvParams:
     gamma: float = 0.99
     rewards: RewardWeights = field(default_factory=RewardWeights)
     human: HumanParams = field(default_factory=HumanParams)
+
+
+def obstacle_sides(params: EnvParams) -> tuple[int, int]:
+    """Integer obstacle sides allowed by ``obstacle_min..obstacle_max`` (like the recordings' maps):
+    fractional bounds round inward, so no sampled side falls outside them."""
+    return math.ceil(params.obstacle_min), math.floor(params.obstacle_max)
 
 
 @dataclass(frozen=True)

@@ -11,13 +11,14 @@ from __future__ import annotations
 import numpy as np
 
 from guidepipe.env import geometry
-from guidepipe.env.params import EnvParams, State
+from guidepipe.env.params import EnvParams, State, obstacle_sides
 from guidepipe.representations import states_from_arrays
 
 
 def random_obstacles(params: EnvParams, n: int, k: int, rng: np.random.Generator) -> np.ndarray:
     """(n,k,4) rectangles with integer sides in [obstacle_min, obstacle_max] inside the map."""
-    size = rng.integers(int(params.obstacle_min), int(params.obstacle_max) + 1, size=(n, k, 2))
+    low, high = obstacle_sides(params)
+    size = rng.integers(low, high + 1, size=(n, k, 2))
     limit = np.array([params.width, params.height]) - size
     corner = np.floor(rng.uniform(0.0, 1.0, size=(n, k, 2)) * (limit + 1))
     return np.concatenate([corner, size], axis=-1).astype(float)

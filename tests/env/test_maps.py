@@ -139,3 +139,10 @@ def test_mixed_maps_split_games_over_obstacle_counts():
     assert not maps.obstacle_mask[:, 1:][maps.obstacle_mask.sum(axis=1) == 1].any()
     again = sample_mixed_maps(params, 10, seed=3, counts=[0, 1, 3])
     assert np.array_equal(maps.goal, again.goal) and np.array_equal(maps.obstacles, again.obstacles)
+
+
+def test_fractional_side_bounds_round_inward():
+    params = EnvParams(obstacle_min=30.5, obstacle_max=40.5)
+    maps = sample_maps(params, 50, seed=1, n_obstacles=3)
+    sides = maps.obstacles[maps.obstacle_mask][:, 2:]
+    assert sides.min() >= 31 and sides.max() <= 40
