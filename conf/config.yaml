@@ -2,7 +2,7 @@
 defaults:
   - guidepipe_schema
   - env: paper
-  - env@collect_env: paper
+  - env@collect_env: recordings  # scripted games on the recordings' maps (DESIGN.md; README)
   - human: epsilon_follow
   - agent: default
   - collect: scripted

@@ -40,10 +40,27 @@ def test_presets_match_the_design():
         chosen = compose("config", overrides=["stage=collect", "collect=import", "env@collect_env=paper"])
         recordings = compose("config", overrides=["stage=train", "experiment=recordings"])
     assert cfg.env.name == "paper" and cfg.env.goal_radius == 37.5
-    # scripted games are played on the evaluation's rules; imported ones keep the recordings' rules
-    assert cfg.collect_env.name == "paper" and cfg.collect.obstacle_counts
+    # scripted games are played on the recordings' maps by default, like the imported ones
+    assert cfg.collect_env.name == "recordings" and not cfg.collect.obstacle_counts
     assert imported.collect_env.name == "recordings" and imported.collect_env.goal_radius == 12.5
     assert imported.collect_env.n_obstacles == 6 and cfg.human.epsilon == 0.12
     assert chosen.collect_env.name == "paper"  # the command line still wins
     assert recordings.collect.source == "import" and recordings.collect_env.name == "recordings"
     assert recordings.train.keyframe_weight == 10.0 and cfg.train.keyframe_weight == 1.0
+
+
+def test_rebuilt_commands_start_from_the_root_configs_defaults():
+    """guidepipe.data.keys rebuilds commands against conf/config.yaml's defaults: they must agree."""
+    from omegaconf import OmegaConf
+
+    from guidepipe.data.keys import DEFAULT_CHOICE
+
+    defaults = {}
+    for entry in OmegaConf.to_container(OmegaConf.load(CONF / "config.yaml"))["defaults"]:
+        if isinstance(entry, dict):
+            ((key, value),) = entry.items()
+            defaults[key.split("@")[-1]] = value  # env@collect_env -> collect_env
+    assert {name: defaults[name] for name in DEFAULT_CHOICE if name in defaults} == {
+        name: choice for name, choice in DEFAULT_CHOICE.items() if name in defaults
+    }
+    assert defaults["collect_env"] == DEFAULT_CHOICE["collect_env"]

@@ -1,12 +1,14 @@
-# Scripted two-player games on collect_env (env=paper: the evaluation's rules), planner guide vs the
-# human model, on maps with 0, 1 and 3 obstacles like the evaluation suites. Data on the recordings'
-# maps (env@collect_env=recordings collect.obstacle_counts=[]) gave BC ~45% on the evaluation (README).
+# Scripted two-player games on collect_env (default env=recordings: the recorded games' rules, 6
+# obstacles, goal radius 12.5), planner guide vs the human model. Validation seed, BC with the route
+# hint: 98 / 85.5 / 77 on 0 / 1 / 3 obstacles against 98 / 81 / 70 for the same number of games on
+# the evaluation's 0/1/3-obstacle maps (env@collect_env=paper collect.obstacle_counts=[0,1,3]):
+# more obstacle encounters per game (README, "Measured results").
 source: scripted
 name: scripted
 games: 200
 seed: 0
 path: ""
-obstacle_counts: [0, 1, 3]  # games split evenly over these counts; empty: collect_env.n_obstacles in every game
+obstacle_counts: []  # games split evenly over these counts; empty: collect_env.n_obstacles in every game
 max_steps: 1000  # longer than collect_env.max_steps: the recordings run up to ~700 frames
 # Skill levels of the scripted guide (guidepipe/agents/scripted.py), mixed per game by weight.
 # pause_prob / pause_len: reaction pauses (both players idle); wrong_move_prob: a random move;

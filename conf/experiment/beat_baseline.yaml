@@ -1,15 +1,13 @@
 # @package _global_
-# The most the default learning gets from data: the scripted expert alone (no pauses or wrong
-# moves), 600 games on 0/1/3-obstacle maps of env=paper, 25 epochs. Compare with the default
-# mixture of skills (conf/collect/scripted.yaml): README, "Measured results".
+# The best scripted-data setting measured (validation seed 777, README "More and harder scripted
+# data"): the default skill mixture on the recordings' 6-obstacle maps, 600 games instead of 200,
+# lidar with the route hint, BC and AFBC-256. BC 98 / 87.5 / 81 and AFBC-256 98 / 88.5 / 76.5 on
+# 0 / 1 / 3 obstacles, against 98 / 85.5 / 77 for BC on the default 200 games; about 8 minutes on
+# 2 cores. The expert alone (no pauses or wrong moves) was no better than the mixture.
 experiment_name: beat_baseline
 collect:
-  name: expert-600
+  name: scripted-600
   games: 600
-  skills:
-    - {name: expert, weight: 1.0, pause_prob: 0.0, pause_len: 0, wrong_move_prob: 0.0}
-train:
-  epochs: 25
 pipeline:
   models: [bc, afbc-256]
   reprs: [lidar]

@@ -2,7 +2,7 @@
 # The reduced but real pipeline behind CI's success-rate floors (tests/regression/).
 experiment_name: regression
 collect:
-  games: 90  # 30 per obstacle count (0, 1, 3)
+  games: 90  # on the default collection's maps (the recordings' 6-obstacle maps)
 train:
   epochs: 8
   patience: 0

@@ -7,4 +7,7 @@ pixel_height: 75
 max_obstacles: 6
 history: 0  # steps of the players' past moves appended to the features (guidepipe/representations/history.py)
 human_clearance: false  # the human's free run left/right/up/down appended (guidepipe/representations/clearance.py)
-route: true  # append the map route hint (4 features, guidepipe/representations/route.py); false: the paper's lidar
+# route: where the map's shortest clear path from the human leads, 4 features appended
+# (guidepipe/representations/route.py). Validation seed, recorded games with turns weighted: BC
+# 50.5 / 41.5 / 39.5 -> 97.5 / 86 / 75.5; scripted data: within noise (README). false: the paper's lidar.
+route: true

@@ -26,7 +26,7 @@ GROUP_OF = {
     "paths": "paths",
 }  # fmt: skip
 DEFAULT_CHOICE = {
-    "collect": "scripted", "collect_env": "paper", "human": "epsilon_follow", "repr": "lidar",
+    "collect": "scripted", "collect_env": "recordings", "human": "epsilon_follow", "repr": "lidar",
     "preprocess": "default", "paths": "default",
 }  # fmt: skip
 

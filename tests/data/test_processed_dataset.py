@@ -87,7 +87,7 @@ def _command_in(message: str) -> list[str]:
     [
         ("repr=pixel", "collect.games=7", "preprocess.seed=3"),
         ("collect=import", "collect.path=/x/rec", "repr=world"),
-        ("env@collect_env=recordings", "human=noisy", "collect.skills=[{name:a,weight:1.0}]"),
+        ("env@collect_env=paper", "human=noisy", "collect.skills=[{name:a,weight:1.0}]"),
     ],
 )
 def test_missing_dataset_names_the_exact_preprocess_command(compose_cfg, tmp_path, overrides):
