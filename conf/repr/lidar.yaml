@@ -9,5 +9,6 @@ history: 0  # steps of the players' past moves appended to the features (guidepi
 human_clearance: false  # the human's free run left/right/up/down appended (guidepipe/representations/clearance.py)
 # route: where the map's shortest clear path from the human leads, 4 features appended
 # (guidepipe/representations/route.py). Validation seed, recorded games with turns weighted: BC
-# 50.5 / 41.5 / 39.5 -> 97.5 / 86 / 75.5; scripted data: within noise (README). false: the paper's lidar.
+# 50.5 / 41.5 / 39.5 -> 97.5 / 86 / 75.5; default scripted data, evaluation seed: 78 / 65.5 / 50 ->
+# 98 / 92 / 72 (README). false: the paper's lidar.
 route: true
