@@ -22,7 +22,10 @@ def atomic_save(obj: dict, path: Path) -> None:
     """Write beside the target, then rename: a checkpoint file that exists is complete."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    torch.save(obj, tmp)
+    # Through a file object: torch names the zip's records after a path it is given (here the
+    # temporary name, with the pid), so the same training would not give the same bytes.
+    with open(tmp, "wb") as f:
+        torch.save(obj, f)
     os.replace(tmp, path)
 
 
