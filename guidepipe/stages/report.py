@@ -61,9 +61,24 @@ def training_runs(cfg: DictConfig) -> dict[str, dict]:
         runs[last.parent.name] = {
             "model": ckpt["model"],
             "history": ckpt.get("history", []),
-            "repr": ckpt.get("representation", {}).get("name", "?"),
+            "repr": repr_label(ckpt.get("representation", {})),
         }
     return runs
+
+
+def repr_label(representation: dict) -> str:
+    """``lidar+route``: the representation's name and the appended features it was trained with."""
+    options = representation.get("options", {})
+    extras = [
+        name
+        for name, on in (
+            ("route", options.get("route")),
+            (f"history{options.get('history')}", options.get("history")),
+            ("clearance", options.get("human_clearance")),
+        )
+        if on
+    ]
+    return "+".join([representation.get("name", "?"), *extras])
 
 
 def run(cfg: DictConfig, tracker) -> dict:

@@ -120,3 +120,12 @@ def test_training_table_lists_the_evaluated_checkpoints_and_their_dataset(
     md = (tmp_path / "outputs" / "report" / "report.md").read_text()
     assert "| afbc-w256-lidar-aaa | scripted-lidar-123 | lidar | exp | 256 | 2 | 70.0 | 66.0 |" in md
     assert "afbc-w256-lidar-bbb" not in md and "Learned agents trained on: `scripted-lidar-123`" in md
+
+
+def test_training_table_names_the_appended_features():
+    from guidepipe.stages.report import repr_label
+
+    assert repr_label({"name": "lidar", "options": {"route": True, "history": 0}}) == "lidar+route"
+    assert repr_label({"name": "world", "options": {"route": False, "history": 2}}) == "world+history2"
+    assert repr_label({"name": "pixel", "options": {}}) == "pixel"
+    assert repr_label({}) == "?"
