@@ -24,7 +24,7 @@ import numpy as np
 
 from guidepipe.env import geometry, planning
 from guidepipe.env.core import blocked, step_with_human
-from guidepipe.env.human import toward
+from guidepipe.env.human import leash_move, toward
 from guidepipe.env.params import DIRECTIONS, N_ACTIONS, STAY, EnvParams, State
 
 SPOT_ANGLES = 36  # candidate robot spots around the human when the carrot's pull does not work
@@ -36,11 +36,7 @@ def _get(skill: Any, key: str) -> Any:
     return skill[key] if isinstance(skill, dict) else getattr(skill, key)
 
 
-def predict_human(params: EnvParams, state: State) -> np.ndarray:
-    """The human model's move without its random part: keep following, else answer a taut leash."""
-    rel = state.robot - state.human
-    taut = np.einsum("ij,ij->i", rel, rel) >= (params.leash - params.human.taut_margin) ** 2
-    return np.where(state.follow_left > 0, state.follow_action, np.where(taut, toward(rel), STAY))
+predict_human = leash_move  # the human model's move without its random part (guidepipe.env.human)
 
 
 def repeat_state(state: State, k: int) -> State:

@@ -18,7 +18,7 @@ from dataclasses import replace
 import numpy as np
 
 from guidepipe.env import geometry
-from guidepipe.env.human import human_policy
+from guidepipe.env.human import collision_cause, human_policy
 from guidepipe.env.params import (
     ACTION_NAMES,
     DIRECTIONS,
@@ -174,9 +174,14 @@ def step(
     generators of the same seed face the same human noise (paired evaluation).
     """
     human_action, follow_left, follow_action = human_policy(params, state, rng)
+    before = state
     state = replace(
         state,
         follow_left=np.where(state.done, state.follow_left, follow_left),
         follow_action=np.where(state.done, state.follow_action, follow_action),
     )
-    return step_with_human(params, state, robot_action, human_action)
+    new_state, reward, terminated, truncated, info = step_with_human(
+        params, state, robot_action, human_action
+    )
+    info["collision_cause"] = collision_cause(params, before, human_action, info["human_collision"])
+    return new_state, reward, terminated, truncated, info

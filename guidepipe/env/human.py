@@ -57,3 +57,31 @@ def human_policy(
     )
     follow_action = np.where(start_follow, pull, state.follow_action)
     return action, follow_left, follow_action
+
+
+def leash_move(params: EnvParams, state: State) -> np.ndarray:
+    """The human model's move without its random part: keep following, else answer a taut leash."""
+    rel = state.robot - state.human
+    taut = np.einsum("ij,ij->i", rel, rel) >= (params.leash - params.human.taut_margin) ** 2
+    return np.where(state.follow_left > 0, state.follow_action, np.where(taut, toward(rel), STAY))
+
+
+# Why a human walked into an obstacle (``step``'s info["collision_cause"]); 0: no collision.
+NO_COLLISION, RANDOM_STEP, FOLLOW_RUN, PULL = 0, 1, 2, 3
+COLLISION_CAUSES = {RANDOM_STEP: "random_step", FOLLOW_RUN: "follow_run", PULL: "pull"}
+
+
+def collision_cause(
+    params: EnvParams, before: State, human_action: np.ndarray, collided: np.ndarray
+) -> np.ndarray:
+    """(B,) int8 cause of each collision: a step the leash does not explain (the model's random
+    part), the rest of a follow run already under way, or the first step of a new pull."""
+    cause = np.zeros(collided.shape, dtype=np.int8)
+    rows = np.flatnonzero(collided)
+    if rows.size:  # collisions are rare: most steps skip this
+        explained = leash_move(params, before)[rows]
+        following = before.follow_left[rows] > 0
+        cause[rows] = np.where(
+            human_action[rows] != explained, RANDOM_STEP, np.where(following, FOLLOW_RUN, PULL)
+        )
+    return cause

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from guidepipe.env.human import COLLISION_CAUSES
 from guidepipe.evaluation.rollout import Rollout
 from guidepipe.evaluation.stats import is_policy_loop, paired_difference, wilson_interval
 
@@ -32,6 +33,11 @@ def summarize(agent: str, suite: str, rollout: Rollout, reference: Rollout | Non
         "success_ci_low": low,
         "success_ci_high": high,
         "human_collision_rate": float(rollout.human_collision.mean()),
+        # why the human hit an obstacle: its random step, a follow run under way, or a new pull
+        **{
+            f"collision_{name}_rate": float((rollout.collision_cause == code).mean())
+            for code, name in COLLISION_CAUSES.items()
+        },
         "timeout_rate": float(rollout.timeout.mean()),
         "loop_rate": float(loops.mean()),
         "mean_steps_to_success": float(rollout.steps[rollout.success].mean()) if wins else float("nan"),

@@ -30,6 +30,7 @@ class Rollout:
 
     success: np.ndarray
     human_collision: np.ndarray
+    collision_cause: np.ndarray  # (B,) int8, guidepipe.env.human.COLLISION_CAUSES; 0: none
     timeout: np.ndarray
     steps: np.ndarray
     bumps: np.ndarray
@@ -52,6 +53,7 @@ def play(agent, suite: Suite) -> Rollout:
     agent.reset(state)
     n = len(m)
     success, collision, timeout = (np.zeros(n, dtype=bool) for _ in range(3))
+    cause = np.zeros(n, dtype=np.int8)
     bumps = np.zeros(n, dtype=np.int64)
     ret = np.zeros(n)
     robot, human = [state.robot.copy()], [state.human.copy()]
@@ -59,9 +61,12 @@ def play(agent, suite: Suite) -> Rollout:
         state, reward, _, truncated, info = step(suite.params, state, agent.act(state), rng)
         success |= info["success"]
         collision |= info["human_collision"]
+        cause = np.maximum(cause, info["collision_cause"])  # set once, at the game's last step
         timeout |= truncated
         bumps += info["robot_bumped"]
         ret += reward
         robot.append(state.robot.copy())
         human.append(state.human.copy())
-    return Rollout(success, collision, timeout, state.t.copy(), bumps, ret, np.stack(robot), np.stack(human))
+    return Rollout(
+        success, collision, cause, timeout, state.t.copy(), bumps, ret, np.stack(robot), np.stack(human)
+    )

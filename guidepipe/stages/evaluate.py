@@ -13,6 +13,7 @@ from omegaconf import DictConfig, OmegaConf
 from guidepipe.config import env_params
 from guidepipe.data.atomic import atomic_dir
 from guidepipe.data.keys import digest
+from guidepipe.env.human import COLLISION_CAUSES
 from guidepipe.evaluation.agents import build_agents, checkpoint_for
 from guidepipe.evaluation.metrics import format_rate, loop_flags, summarize
 from guidepipe.evaluation.rollout import make_suite, play
@@ -54,6 +55,10 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
                     f"{prefix}.success_ci_low": row["success_ci_low"],
                     f"{prefix}.success_ci_high": row["success_ci_high"],
                     f"{prefix}.human_collision_rate": row["human_collision_rate"],
+                    **{
+                        f"{prefix}.collision_{n}_rate": row[f"collision_{n}_rate"]
+                        for n in COLLISION_CAUSES.values()
+                    },
                     f"{prefix}.loop_rate": row["loop_rate"],
                 }
             )
@@ -85,14 +90,25 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
     return rows
 
 
+def _causes(row: dict) -> str:
+    """' (random step 2.5, follow run 2.5, pull 0.5)': what walked the human into an obstacle, when any did."""
+    if not row.get("human_collision_rate"):
+        return ""
+    parts = [(name, row.get(f"collision_{name}_rate", 0.0)) for name in COLLISION_CAUSES.values()]
+    return " (" + ", ".join(f"{name.replace('_', ' ')} {100 * rate:.1f}" for name, rate in parts) + ")"
+
+
 def _print_row(row: dict) -> None:
     steps = row["mean_steps_to_success"]  # NaN (or null from results.json) without a success
     steps = "-" if steps is None or steps != steps else f"{steps:.0f}"
     print(
         f"{row['agent']:>10} {row['suite']:>6}: success {format_rate(row)}  collision "
-        f"{100 * row['human_collision_rate']:.1f}%  timeout {100 * row['timeout_rate']:.1f}%  "
+        f"{100 * row['human_collision_rate']:.1f}%{_causes(row)}  timeout {100 * row['timeout_rate']:.1f}%  "
         f"loops {100 * row['loop_rate']:.1f}%  steps {steps}"
     )
+
+
+RESULTS_VERSION = 2  # 2: collision causes (collision_random_step_rate, ...)
 
 
 def _cache_dir(cfg: DictConfig, agents: dict) -> Path:
@@ -106,6 +122,7 @@ def _cache_dir(cfg: DictConfig, agents: dict) -> Path:
         "temperature": cfg.agent.temperature,
         "loop_breaking": cfg.agent.loop_breaking,
     }
+    sections["results_version"] = RESULTS_VERSION  # results made before a new column are played again
     sections["checkpoints"] = {}
     for name in agents:
         path = checkpoint_for(cfg, name) if name not in ("baseline", "oracle") else None

@@ -146,3 +146,41 @@ def test_paper_human_differs_from_variants_on_the_same_noise():
     np.testing.assert_array_equal(paper[random_rows], hesitant[random_rows])
     np.testing.assert_array_equal(paper[random_rows], pulling[random_rows])
     assert np.any(paper != hesitant) and np.any(paper != pulling)
+
+
+def test_collision_causes_tell_random_steps_follow_runs_and_pulls_apart():
+    from guidepipe.env.human import FOLLOW_RUN, NO_COLLISION, PULL, RANDOM_STEP, collision_cause
+
+    p = params()
+    # Four games, the human at x=100 beside an obstacle whose left side is 2 units past its disc.
+    state = core.reset(
+        np.full((4, 2), 100.0),
+        np.full((4, 2), 390.0),
+        np.tile([[100.0 + p.radius + 1.0, 50.0, 40.0, 100.0]], (4, 1, 1)),
+        np.ones((4, 1), dtype=bool),
+    )
+    state = replace(
+        state,
+        # slack leash; mid follow run to the right; taut leash pulling up (no collision); slack
+        robot=np.array([[90.0, 100.0], [90.0, 100.0], [100.0 + p.leash, 40.0], [90.0, 100.0]]),
+        follow_left=np.array([0, 2, 0, 0]),
+        follow_action=np.array([STAY, RIGHT, STAY, STAY]),
+    )
+    actions = np.array([RIGHT, RIGHT, UP, LEFT])
+    collided = core.blocked(p, state.human + p.step_size * core.DIRECTIONS[actions], state)
+    np.testing.assert_array_equal(collided, [True, True, False, False])
+    cause = collision_cause(p, state, actions, collided)
+    np.testing.assert_array_equal(cause, [RANDOM_STEP, FOLLOW_RUN, NO_COLLISION, NO_COLLISION])
+
+    pulled = replace(state, robot=np.tile([[100.0 + p.leash, 100.0]], (4, 1)))  # taut, due right
+    cause = collision_cause(p, pulled, np.full(4, RIGHT), np.array([True, False, False, False]))
+    np.testing.assert_array_equal(cause, [PULL, NO_COLLISION, NO_COLLISION, NO_COLLISION])
+
+
+def test_a_rollout_counts_each_collision_once_with_its_cause():
+    from guidepipe.agents.baseline import BaselineAgent
+    from guidepipe.evaluation.rollout import make_suite, play
+
+    rollout = play(BaselineAgent(), make_suite(EnvParams(), 3, 200, seed=7))
+    assert rollout.human_collision.any()
+    np.testing.assert_array_equal(rollout.collision_cause > 0, rollout.human_collision)
