@@ -5,6 +5,8 @@ from __future__ import annotations
 import html
 import math
 
+from guidepipe.env.human import COLLISION_CAUSES
+
 # The paper's Table 1: success rate (%) over 200 games per agent.
 PAPER_TABLE1 = {
     "0-obs": {"baseline": 99, "bc": 74, "afbc": 83},
@@ -59,6 +61,7 @@ def full_table(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
         "suite",
         "success % [95% CI] n",
         "collision %",
+        "of which random step / follow run / pull",
         "timeout %",
         "loop %",
         "steps to success",
@@ -80,6 +83,7 @@ def full_table(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
                 r["suite"],
                 rate_cell(r),
                 _pct(r["human_collision_rate"]),
+                " / ".join(_pct(r.get(f"collision_{name}_rate")) for name in COLLISION_CAUSES.values()),
                 _pct(r["timeout_rate"]),
                 _pct(r["loop_rate"]),
                 "-" if _isnan(steps) else f"{steps:.0f}",

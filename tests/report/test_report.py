@@ -26,6 +26,9 @@ def _row(agent, suite, k, wins, n=200, **extra):
         "success_ci_low": low,
         "success_ci_high": high,
         "human_collision_rate": 0.02,
+        "collision_random_step_rate": 0.015,
+        "collision_follow_run_rate": 0.005,
+        "collision_pull_rate": 0.0,
         "timeout_rate": 0.05,
         "loop_rate": 0.01,
         "mean_steps_to_success": 120.0,
@@ -65,6 +68,7 @@ def test_report_holds_the_given_numbers_and_its_figures_open(compose_cfg, tmp_pa
     assert "95.0 [" in md and "n=200" in md  # 190/200 for afbc-256 on 1-obs
     assert "97.5 [" in md and "81.5 [" in md  # 195/200 and 163/200 for the baseline
     assert "+13.5 [+8.0, +19.0]" in md  # paired difference against the baseline
+    assert "| 2.0 | 1.5 / 0.5 / 0.0 |" in md  # collisions and their causes
     for text in (md, html):
         assert "figures/success_vs_obstacles.png" in text and "gifs/afbc-256-1-obs-success-3.gif" in text
     assert "<table>" in html and "95.0 [" in html
