@@ -36,9 +36,6 @@ def _get(skill: Any, key: str) -> Any:
     return skill[key] if isinstance(skill, dict) else getattr(skill, key)
 
 
-predict_human = leash_move  # the human model's move without its random part (guidepipe.env.human)
-
-
 def repeat_state(state: State, k: int) -> State:
     """Every game repeated ``k`` times (game-major), for trying k actions at once."""
     return replace(state, **{f: np.repeat(getattr(state, f), k, axis=0) for f in state.__dataclass_fields__})
@@ -196,7 +193,7 @@ class ScriptedGuide:
         human will answer a taut leash next step, a pull along an unacceptable axis is avoided.
         """
         n, p, k = state.batch_size, self.params, N_ACTIONS
-        pred = predict_human(p, state)
+        pred = leash_move(p, state)  # the human's move without its random part
         acceptable = best = None
         if self.pull_check:
             acceptable, best = self.pull_options(state, state.human + p.step_size * DIRECTIONS[pred])
