@@ -198,9 +198,11 @@ class GuidepipeConfig:
     pipeline: PipelineConfig = field(default_factory=PipelineConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     paths: PathsConfig = field(default_factory=PathsConfig)
-    # The env the games of ``collect`` are played on (env=paper by default, env=recordings with
-    # collect=import); ``env`` is for evaluation.
-    collect_env: EnvConfig = field(default_factory=EnvConfig)
+    # The env the games of ``collect`` are played on (conf/config.yaml picks env=recordings, the
+    # recorded games' rules); ``env`` is for evaluation.
+    collect_env: EnvConfig = field(
+        default_factory=lambda: EnvConfig(name="recordings", goal_radius=12.5, n_obstacles=6)
+    )
 
 
 def register_configs() -> None:

@@ -131,6 +131,11 @@ def _numbered(directory: Path, pattern: re.Pattern, kind: str) -> dict[int, Path
     return found
 
 
+def _id(path: Path, pattern: re.Pattern) -> str:
+    """The game id as written in the file name (``07`` or ``7``)."""
+    return pattern.match(path.name).group(1)
+
+
 def find_games(directory: Path) -> list[GameFiles]:
     """The games of ``directory`` in number order; a game without a map file (or a map without a
     game), a duplicated game number and a folder named like a game file raise."""
@@ -146,13 +151,13 @@ def find_games(directory: Path) -> list[GameFiles]:
     orphans = sorted(set(maps) - set(games))
     if orphans:
         raise GuidepipeError(
-            f"{maps[orphans[0]]} has no game file beside it (game_data_{maps[orphans[0]].name[9:-4]}.csv); "
+            f"{maps[orphans[0]]} has no game file beside it (game_data_{_id(maps[orphans[0]], MAP_RE)}.csv); "
             "add the game or remove the map file."
         )
     for n, game in games.items():
         if n not in maps:
             raise GuidepipeError(
-                f"{directory / ('map_data_' + game.name[10:-4] + '.csv')} is missing; {game.name} needs its map "
+                f"{directory / f'map_data_{_id(game, GAME_RE)}.csv'} is missing; {game.name} needs its map "
                 "file beside it. Add it or remove the game file."
             )
     return [GameFiles(n, games[n], maps[n]) for n in sorted(games)]

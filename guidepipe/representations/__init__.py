@@ -19,7 +19,7 @@ import numpy as np
 
 from guidepipe.env.params import STAY, EnvParams, State
 from guidepipe.errors import GuidepipeError
-from guidepipe.representations.base import SCHEMA_VERSION, Geometry, Options, Representation
+from guidepipe.representations.base import OPTIONAL, SCHEMA_VERSION, Geometry, Options, Representation
 from guidepipe.representations.egocentric import Egocentric
 from guidepipe.representations.lidar import Lidar
 from guidepipe.representations.pixel import Pixel
@@ -101,7 +101,7 @@ def _differences(meta_a: dict, meta_b: dict) -> list[str]:
     if diffs and meta_a.get("name") != meta_b.get("name"):
         return diffs
     uses = REGISTRY[meta_a["name"]].uses if meta_a.get("name") in REGISTRY else ()
-    for key in (*uses, "history", "human_clearance", "route"):
+    for key in (*uses, *OPTIONAL):
         a, b = meta_a.get("options", {}).get(key, 0), meta_b.get("options", {}).get(key, 0)
         if a != b:
             diffs.append(f"options.{key}: {a!r} vs {b!r}")

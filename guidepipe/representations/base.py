@@ -25,7 +25,7 @@ from guidepipe.representations.route import route_hint
 SCHEMA_VERSION = 2  # 2: lidar rays see through the goal / human disc they start in
 
 
-# Options newer than some stored metadata: missing means the default.
+# The appended-feature options, newer than some stored metadata: missing means the default.
 OPTIONAL = ("history", "human_clearance", "route")
 
 
@@ -201,10 +201,7 @@ class Representation:
         return tuple(k for k in extra if k not in self.geometry_fields)
 
     def __repr__(self) -> str:
-        used = ", ".join(
-            f"{key}={getattr(self.options, key)}"
-            for key in (*self.uses, "history", "human_clearance", "route")
-        )
+        used = ", ".join(f"{key}={getattr(self.options, key)}" for key in (*self.uses, *OPTIONAL))
         return f"{type(self).__name__}({used}) -> {self.shape} {np.dtype(self.dtype).name}"
 
 
