@@ -156,10 +156,11 @@ class ReportConfig:
 
 @dataclass
 class PipelineConfig:
-    """What ``guidepipe all`` runs: learned agents by name (bc, afbc-<critic width>) per representation."""
+    """What ``guidepipe all`` runs: learned agents by name (bc, afbc-<critic width>) on ``repr``, and
+    first the representation comparison on each of ``reprs`` (empty: none)."""
 
     models: list[str] = field(default_factory=lambda: ["bc", "afbc-128", "afbc-256", "afbc-512"])
-    reprs: list[str] = field(default_factory=lambda: ["lidar"])
+    reprs: list[str] = field(default_factory=list)
     evaluate_agents: list[str] = field(default_factory=lambda: ["baseline", "oracle"])
 
 

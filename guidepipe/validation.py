@@ -20,6 +20,8 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from guidepipe.errors import ConfigError
 
+# guidepipe.representations.NAMES, written out: importing the package here would load numpy for --help
+REPRS = ("world", "egocentric", "pixel", "lidar")
 DEVICE_RE = re.compile(r"auto|cpu|cuda(:\d+)?|mps")
 
 
@@ -183,11 +185,31 @@ RULES: tuple[Rule, ...] = (
         "one of auto, cpu, cuda, cuda:N, mps (auto: cuda when present, else cpu)",
         choice=True,
     ),
+    Rule(
+        "pipeline.reprs",
+        lambda v, _: all(name in REPRS for name in v),
+        f"a list of representation names from {', '.join(REPRS)} (the comparison; [] runs none)",
+        choice=True,
+    ),
+    Rule(
+        "pipeline.reprs",
+        lambda v, cfg: "pixel" not in v or not _appended(cfg),
+        "free of pixel while the comparison's reprs append features (repr.route / repr.history / "
+        "repr.human_clearance apply to every repr of the comparison and images take none): set "
+        "them off, e.g. repr.route=false as experiment=representations does",
+        choice=True,
+    ),
     at_least("evaluate.games", 1, "games per suite", integer=True),
     every_entry("evaluate.suites", 0, "obstacle counts, one suite each", non_empty=True),
     at_least("evaluate.seed", 0, integer=True),
     at_least("evaluate.gifs", 0, integer=True),
 )
+
+
+def _appended(pipeline: DictConfig) -> bool:
+    """Whether the repr section (which the comparison's reprs share) appends flat features."""
+    r = OmegaConf.select(pipeline._get_root(), "repr") or {}
+    return bool(r.get("route")) or bool(r.get("human_clearance")) or int(r.get("history") or 0) > 0
 
 
 def _shown(value: Any) -> str:

@@ -34,3 +34,26 @@ def test_guidepipe_all_runs_end_to_end_and_reuses_its_outputs(tmp_path):
     out = second.stdout + second.stderr
     assert "reus" in out.lower() or "skip" in out.lower()
     assert "epoch   1/" not in second.stdout  # nothing retrained
+
+
+@pytest.mark.slow
+def test_representation_comparisons_add_up_on_the_same_data(tmp_path):
+    base = (
+        "all", "experiment=smoke", f"paths.root={tmp_path}", "collect.games=6", "evaluate.games=6",
+        "evaluate.suites=[0]", "pipeline.models=[bc]", "repr.route=false", "train.epochs=1",
+    )  # fmt: skip
+    path = tmp_path / "outputs" / "experiments" / "representations.json"
+    for reprs in ("[world]", "[egocentric]"):
+        run = guidepipe(*base, f"pipeline.reprs={reprs}")
+        assert run.returncode == 0, run.stderr[-3000:]
+        assert "representation comparison:" in run.stdout
+    rows = json.loads(path.read_text())["rows"]
+    assert [(r["repr"], r["agent"]) for r in rows] == [("world", "bc"), ("egocentric", "bc")]
+    report = (tmp_path / "outputs" / "report" / "report.md").read_text()
+    section = report.split("## Representations")[1]
+    assert "| world |" in section and "| egocentric |" in section
+
+    other_games = guidepipe(*base, "pipeline.reprs=[world]", "evaluate.seed=5")
+    assert other_games.returncode == 0, other_games.stderr[-3000:]
+    rows = json.loads(path.read_text())["rows"]  # measured on other games: the egocentric row goes
+    assert [(r["repr"], r["agent"]) for r in rows] == [("world", "bc")]

@@ -108,6 +108,8 @@ BAD = [
     ("train.max_updates_per_epoch=-1", "train.max_updates_per_epoch=-1"),
     ("train.device=foo", "train.device=foo"),
     ("train.device=cuda:x", "train.device=cuda:x"),
+    ("pipeline.reprs=[foo]", "pipeline.reprs=[foo]"),
+    ("pipeline.reprs=[pixel,lidar]", "pipeline.reprs=[pixel,lidar]"),  # lidar's route hint is on
     ("evaluate.games=0", "evaluate.games=0"),
     ("evaluate.suites=[]", "evaluate.suites=[]"),
     ("evaluate.suites=[-1]", "evaluate.suites=[-1]"),
@@ -124,6 +126,15 @@ def test_out_of_range_values_are_refused(override, named):
     assert named in message and "it must be" in message
     assert "\n" not in message  # one paragraph
     assert "guidepipe train --help" in message
+
+
+def test_comparison_names_the_representations_the_package_has():
+    from guidepipe.representations import NAMES
+    from guidepipe.validation import REPRS
+
+    assert REPRS == NAMES
+    cfg = compose("all", ["pipeline.reprs=[pixel]", "repr.route=false"])
+    assert list(cfg.pipeline.reprs) == ["pixel"]
 
 
 def test_obstacle_bounds_must_leave_a_whole_side():

@@ -11,5 +11,4 @@ collect:
   games: 600
 pipeline:
   models: [bc, afbc-256]
-  reprs: [lidar]
   evaluate_agents: [baseline, oracle]

@@ -8,7 +8,6 @@ repr:
   route: false
 pipeline:
   models: [bc, afbc-128, afbc-256, afbc-512]
-  reprs: [lidar]
   evaluate_agents: [baseline, oracle]
 evaluate:
   suites: [0, 1]

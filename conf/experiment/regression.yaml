@@ -9,7 +9,6 @@ train:
   progress: false
 pipeline:
   models: [bc, afbc-256]
-  reprs: [lidar]
   evaluate_agents: [baseline, oracle]
 evaluate:
   suites: [0, 1]

@@ -1,8 +1,11 @@
 """all: collect -> preprocess -> train (every model of pipeline.models) -> evaluate -> report.
 
 Each stage reuses complete outputs addressed by its config, so a second run does the work once.
-With several ``pipeline.reprs`` (experiment=representations) every representation is prepared,
-trained and evaluated, and the comparison goes to outputs/experiments/representations.json.
+With ``pipeline.reprs`` set (experiment=representations: world, egocentric, pixel, lidar) each of
+those representations is prepared, trained and evaluated first, and the comparison goes to
+outputs/experiments/representations.json. Rows of earlier comparisons on the same data and the
+same evaluation games are kept beside the new ones, so ``pipeline.reprs=[pixel]`` adds pixel to a
+table that already holds the others.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, open_dict
 
+from guidepipe.data import keys
 from guidepipe.files import atomic_write_text, run_dir
 from guidepipe.stages import collect, evaluate, preprocess, report, train
 from guidepipe.stages.variants import with_model, with_repr
@@ -28,6 +32,24 @@ def _evaluate(cfg: DictConfig, tracker, agents: list[str], out: Path) -> dict:
     return evaluate.run(cfg, tracker, out_dir=out)
 
 
+def comparison_context(cfg: DictConfig) -> dict:
+    """What a comparison row was measured on: rows measured on other data or games are dropped."""
+    return {
+        "dataset": keys.raw_dir(cfg).name,
+        "collect_hash": collect.fingerprint(cfg)["config_hash"],
+        "evaluate_seed": int(cfg.evaluate.seed),
+        "games": int(cfg.evaluate.games),
+    }
+
+
+def merge_rows(previous: dict, context: dict, rows: list[dict]) -> list[dict]:
+    """New rows, after the earlier rows of the same context whose (repr, agent) was not re-run."""
+    if previous.get("context") != context:
+        return rows
+    new = {(r["repr"], r["agent"]) for r in rows}
+    return [r for r in previous.get("rows", []) if (r["repr"], r["agent"]) not in new] + rows
+
+
 def _compare_representations(cfg: DictConfig, tracker, out: Path) -> None:
     rows = []
     for repr_name in cfg.pipeline.reprs:
@@ -40,14 +62,17 @@ def _compare_representations(cfg: DictConfig, tracker, out: Path) -> None:
                 {"repr": repr_name, "agent": name, "val_acc": fit["best_val_acc"], "success": success}
             )
     path = Path(cfg.paths.root) / cfg.paths.outputs / "experiments" / "representations.json"
-    atomic_write_text(path, json.dumps({"rows": rows}, indent=2))
+    context = comparison_context(cfg)
+    previous = json.loads(path.read_text()) if path.exists() else {}
+    rows = merge_rows(previous, context, rows)
+    atomic_write_text(path, json.dumps({"context": context, "rows": rows}, indent=2))
     print(f"representation comparison: {path}")
 
 
 def run(cfg: DictConfig, tracker) -> dict:
     out = run_dir(cfg, "all")
     collect.run(cfg, tracker)
-    if len(cfg.pipeline.reprs) > 1:
+    if cfg.pipeline.reprs:
         _compare_representations(cfg, tracker, out)
     _train_all(cfg, tracker)
     agents = [*cfg.pipeline.evaluate_agents, *cfg.pipeline.models]
