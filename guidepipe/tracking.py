@@ -107,10 +107,11 @@ def _sweep_parent_id() -> str | None:
 class MlflowTracker:
     """Logs to MLflow; ``run`` nests under the active run or under a multirun's parent."""
 
-    def __init__(self, uri: str, experiment: str, root: str | Path = ".") -> None:
+    def __init__(self, uri: str, experiment: str, root: str | Path = ".", tags: dict | None = None) -> None:
         import mlflow
 
         self.mlflow = mlflow
+        self.tags = {k: str(v) for k, v in (tags or {}).items()}  # on every run, e.g. the experiment
         self.root = Path(root)
         self.uri = resolve_uri(uri, root)
         mlflow.set_tracking_uri(self.uri)
@@ -132,7 +133,7 @@ class MlflowTracker:
     def run(self, name: str, tags: dict, nested: bool = False) -> Iterator[Any]:
         active = self.mlflow.active_run()
         parent = None if active is not None else _sweep_parent_id()
-        tags = {"git_commit": git_commit(), **{k: str(v) for k, v in tags.items()}}
+        tags = {"git_commit": git_commit(), **self.tags, **{k: str(v) for k, v in tags.items()}}
         with self.mlflow.start_run(
             run_name=name,
             experiment_id=self.experiment_id,
@@ -163,7 +164,9 @@ def make_tracker(cfg: Any) -> Tracker:
     tracking = cfg.tracking
     if not tracking.enabled or not tracking.uri:
         return NullTracker()
-    return MlflowTracker(tracking.uri, tracking.experiment, root=cfg.paths.root)
+    # experiment_name (experiment=paper_table1, ...) tags every run, to filter on in the MLflow UI
+    tags = {"experiment": cfg.get("experiment_name", "default")}
+    return MlflowTracker(tracking.uri, tracking.experiment, root=cfg.paths.root, tags=tags)
 
 
 class MultirunParent(Callback):
@@ -177,7 +180,7 @@ class MultirunParent(Callback):
         sweep_dir.mkdir(parents=True, exist_ok=True)
         overrides = " ".join(config.hydra.overrides.task)
         tags = {"stage": str(config.stage), "sweep": overrides, "sweep_dir": str(sweep_dir)}
-        tags["git_commit"] = git_commit()
+        tags = {"git_commit": git_commit(), **tracker.tags, **tags}
         client = tracker.mlflow.MlflowClient()
         run = client.create_run(tracker.experiment_id, run_name=f"{config.stage}-sweep", tags=tags)
         info = {"run_id": run.info.run_id, "uri": tracker.uri}

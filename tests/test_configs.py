@@ -64,3 +64,12 @@ def test_rebuilt_commands_start_from_the_root_configs_defaults():
         name: choice for name, choice in DEFAULT_CHOICE.items() if name in defaults
     }
     assert defaults["collect_env"] == DEFAULT_CHOICE["collect_env"]
+
+
+def test_the_recordings_path_follows_paths_shared():
+    from guidepipe.cli import compose as compose_stage
+
+    default = compose_stage("collect", ["collect=import"])
+    assert default.collect.path == "../shared/datasets/human-human-smallmap/raw"
+    moved = compose_stage("collect", ["collect=import", "paths.shared=/data/shared"])
+    assert moved.collect.path == "/data/shared/datasets/human-human-smallmap/raw"

@@ -41,6 +41,17 @@ def test_make_tracker_respects_enabled(tmp_path):
         NullTracker().log_metrics({"a": 1.0})
 
 
+def test_every_run_is_tagged_with_the_experiment_name(store):
+    from guidepipe.cli import compose
+
+    cfg = compose("train", ["experiment=paper_table1", f"paths.root={store}"])
+    tracker = make_tracker(cfg)
+    with tracker.run("train-tagged", tags={"stage": "train"}) as run:
+        pass
+    tags = _client(tracker.uri).get_run(run.info.run_id).data.tags
+    assert tags["experiment"] == "paper_table1" and tags["stage"] == "train"
+
+
 @pytest.fixture(scope="module")
 def store(tmp_path_factory):
     """One sqlite store for the module: creating its tables takes seconds."""

@@ -8,5 +8,5 @@ name: human-human-smallmap
 games: 0
 seed: 0
 obstacle_counts: []
-path: ../shared/datasets/human-human-smallmap/raw
+path: ${paths.shared}/datasets/human-human-smallmap/raw  # paths.shared=DIR points at another copy
 skills: []

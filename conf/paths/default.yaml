@@ -2,4 +2,4 @@ root: .
 raw: data/raw
 processed: data/processed
 outputs: outputs
-shared: ../shared
+shared: ../shared  # the read-only shared folder (recordings); relative paths are from root
