@@ -27,6 +27,9 @@ def test_guidepipe_all_runs_end_to_end_and_reuses_its_outputs(tmp_path):
     latest = json.loads((tmp_path / "outputs" / "evaluate" / "latest.json").read_text())
     rows = json.loads((Path(latest["run_dir"]) / "results.json").read_text())["rows"]
     assert {r["agent"] for r in rows} == {"baseline", "oracle", "bc", "afbc-128"}
+    afbc = [r for r in rows if r["agent"] == "afbc-128"]  # paired with BC on the same games
+    assert all(r["diff_vs_bc_ci_low"] <= r["diff_vs_bc"] <= r["diff_vs_bc_ci_high"] for r in afbc)
+    assert all(r.get("diff_vs_bc") is None for r in rows if r["agent"] != "afbc-128")
     assert (tmp_path / "outputs" / "mlflow.db").stat().st_size > 0
 
     second = guidepipe(*args)

@@ -18,8 +18,11 @@ def loop_flags(rollout: Rollout) -> np.ndarray:
     return flags
 
 
-def summarize(agent: str, suite: str, rollout: Rollout, reference: Rollout | None) -> dict:
-    """One results row: rates with 95% Wilson intervals, game count, paired difference to ``reference``."""
+def summarize(
+    agent: str, suite: str, rollout: Rollout, reference: Rollout | None, bc: Rollout | None = None
+) -> dict:
+    """One results row: rates with 95% Wilson intervals, game count, paired difference to ``reference``
+    (the baseline) and, for an AFBC agent, to ``bc`` (does the filter beat plain imitation?)."""
     n = int(rollout.success.size)
     wins = int(rollout.success.sum())
     low, high = wilson_interval(wins, n)
@@ -47,6 +50,9 @@ def summarize(agent: str, suite: str, rollout: Rollout, reference: Rollout | Non
     if reference is not None:
         delta, d_low, d_high = paired_difference(rollout.success, reference.success)
         row.update({"diff_vs_baseline": delta, "diff_ci_low": d_low, "diff_ci_high": d_high})
+    if bc is not None:
+        delta, d_low, d_high = paired_difference(rollout.success, bc.success)
+        row.update({"diff_vs_bc": delta, "diff_vs_bc_ci_low": d_low, "diff_vs_bc_ci_high": d_high})
     return row
 
 

@@ -55,7 +55,8 @@ def _pct(value) -> str:
 
 
 def full_table(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
-    """Every agent and suite with all figures, and the paired difference against the baseline."""
+    """Every agent and suite with all figures, and the paired differences against the baseline and
+    (AFBC agents) against BC."""
     header = [
         "agent",
         "suite",
@@ -67,15 +68,10 @@ def full_table(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
         "steps to success",
         "bumps/game",
         "vs baseline (pp) [95% CI]",
+        "AFBC vs BC (pp) [95% CI]",
     ]
     body = []
     for r in rows:
-        diff = "-"
-        if r.get("diff_vs_baseline") is not None and not _isnan(r.get("diff_vs_baseline")):
-            diff = (
-                f"{100 * r['diff_vs_baseline']:+.1f} [{100 * r['diff_ci_low']:+.1f}, "
-                f"{100 * r['diff_ci_high']:+.1f}]"
-            )
         steps = r.get("mean_steps_to_success")
         body.append(
             [
@@ -88,10 +84,18 @@ def full_table(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
                 _pct(r["loop_rate"]),
                 "-" if _isnan(steps) else f"{steps:.0f}",
                 f"{r['robot_bumps_per_game']:.2f}",
-                diff,
+                _paired(r, "diff_vs_baseline", "diff_ci_low", "diff_ci_high"),
+                _paired(r, "diff_vs_bc", "diff_vs_bc_ci_low", "diff_vs_bc_ci_high"),
             ]
         )
     return header, body
+
+
+def _paired(row: dict, key: str, low: str, high: str) -> str:
+    """'+8.0 [+4.1, +12.5]' in percentage points, or '-' where the row has no such comparison."""
+    if _isnan(row.get(key)):
+        return "-"
+    return f"{100 * row[key]:+.1f} [{100 * row[low]:+.1f}, {100 * row[high]:+.1f}]"
 
 
 def _isnan(value) -> bool:

@@ -60,6 +60,11 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
                         for n in COLLISION_CAUSES.values()
                     },
                     f"{prefix}.loop_rate": row["loop_rate"],
+                    **{
+                        f"{prefix}.{key}": row[key]
+                        for key in ("diff_vs_baseline", "diff_vs_bc")
+                        if not _missing(row.get(key))
+                    },
                 }
             )
         tracker.log_table(table, "results_table.json")
@@ -77,10 +82,11 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
     rows, examples = [], {}
     for k in cfg.evaluate.suites:
         suite = make_suite(params, int(k), int(cfg.evaluate.games), int(cfg.evaluate.seed))
-        reference = play(agents["baseline"], suite) if "baseline" in agents else None
-        for name, agent in agents.items():
-            rollout = reference if name == "baseline" else play(agent, suite)
-            row = summarize(name, suite.name, rollout, reference if name != "baseline" else None)
+        rollouts = {name: play(agent, suite) for name, agent in agents.items()}
+        reference, bc = rollouts.get("baseline"), rollouts.get("bc")
+        for name, rollout in rollouts.items():
+            paired_bc = bc if name.startswith("afbc") else None  # AFBC against BC, the same games
+            row = summarize(name, suite.name, rollout, reference if name != "baseline" else None, paired_bc)
             row["n_obstacles"] = int(k)
             rows.append(row)
             examples[(name, suite.name)] = (suite, rollout, loop_flags(rollout))
@@ -88,6 +94,11 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
     _write_results(out, cfg, pd.DataFrame(rows), _learned_sources(agents))
     _write_gifs(out / "gifs", examples, int(cfg.evaluate.gifs))
     return rows
+
+
+def _missing(value) -> bool:
+    """No paired difference in this row (None from results.json, NaN from a table)."""
+    return value is None or value != value
 
 
 def _causes(row: dict) -> str:
@@ -104,11 +115,21 @@ def _print_row(row: dict) -> None:
     print(
         f"{row['agent']:>10} {row['suite']:>6}: success {format_rate(row)}  collision "
         f"{100 * row['human_collision_rate']:.1f}%{_causes(row)}  timeout {100 * row['timeout_rate']:.1f}%  "
-        f"loops {100 * row['loop_rate']:.1f}%  steps {steps}"
+        f"loops {100 * row['loop_rate']:.1f}%  steps {steps}{_vs_bc(row)}"
     )
 
 
-RESULTS_VERSION = 2  # 2: collision causes (collision_random_step_rate, ...)
+def _vs_bc(row: dict) -> str:
+    """'  vs bc +1.0 [-2.1, +4.0]': an AFBC agent's paired difference to BC, when BC played too."""
+    if _missing(row.get("diff_vs_bc")):
+        return ""
+    return (
+        f"  vs bc {100 * row['diff_vs_bc']:+.1f} [{100 * row['diff_vs_bc_ci_low']:+.1f}, "
+        f"{100 * row['diff_vs_bc_ci_high']:+.1f}]"
+    )
+
+
+RESULTS_VERSION = 3  # 2: collision causes (collision_random_step_rate, ...); 3: AFBC paired with BC
 
 
 def _cache_dir(cfg: DictConfig, agents: dict) -> Path:

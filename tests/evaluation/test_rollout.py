@@ -1,6 +1,7 @@
 from dataclasses import replace
 
 import numpy as np
+import pytest
 
 from guidepipe.agents.baseline import BaselineAgent
 from guidepipe.env.params import STAY, EnvParams, HumanParams
@@ -64,3 +65,14 @@ def test_play_is_deterministic_and_summarized_with_intervals():
     assert row["success_ci_low"] <= row["success_rate"] <= row["success_ci_high"]
     paired = summarize("stay", suite.name, play(StayAgent(), suite), r1)
     assert paired["diff_ci_low"] <= paired["diff_vs_baseline"] <= paired["diff_ci_high"]
+
+
+def test_an_afbc_row_carries_its_paired_difference_to_bc():
+    suite = make_suite(EnvParams(), 1, 40, seed=11)
+    baseline, stay = play(BaselineAgent(), suite), play(StayAgent(), suite)
+    row = summarize("afbc-256", suite.name, baseline, baseline, bc=stay)
+    expected = baseline.success.mean() - stay.success.mean()
+    assert row["diff_vs_bc"] == pytest.approx(expected) and expected > 0
+    assert row["diff_vs_bc_ci_low"] <= row["diff_vs_bc"] <= row["diff_vs_bc_ci_high"]
+    assert summarize("afbc-256", suite.name, stay, None, bc=stay)["diff_vs_bc"] == 0
+    assert "diff_vs_bc" not in summarize("bc", suite.name, stay, baseline)

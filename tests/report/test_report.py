@@ -45,8 +45,11 @@ def results_file(tmp_path):
         _row("baseline", "0-obs", 0, 195),
         _row("baseline", "1-obs", 1, 163),
         _row("afbc-256", "0-obs", 0, 197, diff_vs_baseline=0.01, diff_ci_low=-0.02, diff_ci_high=0.04),
-        _row("afbc-256", "1-obs", 1, 190, diff_vs_baseline=0.135, diff_ci_low=0.08, diff_ci_high=0.19),
-    ]
+        _row(
+            "afbc-256", "1-obs", 1, 190, diff_vs_baseline=0.135, diff_ci_low=0.08, diff_ci_high=0.19,
+            diff_vs_bc=0.02, diff_vs_bc_ci_low=-0.015, diff_vs_bc_ci_high=0.055,
+        ),
+    ]  # fmt: skip
     (run / "gifs").mkdir(parents=True)
     frames = [np.full((30, 40, 3), c, dtype=np.uint8) for c in (0, 120, 255)]
     write_gif(frames, run / "gifs" / "afbc-256-1-obs-success-3.gif")
@@ -68,6 +71,7 @@ def test_report_holds_the_given_numbers_and_its_figures_open(compose_cfg, tmp_pa
     assert "95.0 [" in md and "n=200" in md  # 190/200 for afbc-256 on 1-obs
     assert "97.5 [" in md and "81.5 [" in md  # 195/200 and 163/200 for the baseline
     assert "+13.5 [+8.0, +19.0]" in md  # paired difference against the baseline
+    assert "| +2.0 [-1.5, +5.5] |" in md and "AFBC vs BC" in md  # and AFBC's against BC
     assert "| 2.0 | 1.5 / 0.5 / 0.0 |" in md  # collisions and their causes
     for text in (md, html):
         assert "figures/success_vs_obstacles.png" in text and "gifs/afbc-256-1-obs-success-3.gif" in text
