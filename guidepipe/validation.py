@@ -22,6 +22,7 @@ from guidepipe.errors import ConfigError
 
 # guidepipe.representations.NAMES, written out: importing the package here would load numpy for --help
 REPRS = ("world", "egocentric", "pixel", "lidar")
+LEARNED_NAME = re.compile(r"bc|afbc-[1-9][0-9]*")  # guidepipe.stages.variants.with_model's names
 DEVICE_RE = re.compile(r"auto|cpu|cuda(:\d+)?|mps")
 
 
@@ -163,6 +164,15 @@ RULES: tuple[Rule, ...] = (
     every_entry("model.hidden", 1, "widths of the policy's hidden layers", non_empty=True),
     at_least("model.critic_width", 1, "width of the critic's hidden layers", integer=True),
     one_of("model.filter", ("exp", "binary", "none"), "none is plain BC"),
+    Rule(
+        "model.filter",
+        lambda v, model: (v == "none") == (model.get("name") == "bc"),
+        lambda model: (
+            f"consistent with model.name={model.get('name')}: BC trains without a filter (none) and "
+            "AFBC with one (exp or binary); choose the model with model=bc or model=afbc"
+        ),
+        choice=True,
+    ),
     at_least("model.beta", 0),
     above("model.w_max", 0, "cap of the filter weight"),
     within("model.target_update", 0, 1, "Polyak rate of the critic's target network", low_open=True),
@@ -183,6 +193,18 @@ RULES: tuple[Rule, ...] = (
         "train.device",
         lambda v, _: isinstance(v, str) and DEVICE_RE.fullmatch(v) is not None,
         "one of auto, cpu, cuda, cuda:N, mps (auto: cuda when present, else cpu)",
+        choice=True,
+    ),
+    Rule(
+        "pipeline.models",
+        lambda v, _: len(v) > 0 and all(LEARNED_NAME.fullmatch(str(name)) for name in v),
+        "a non-empty list of learned agent names: bc or afbc-<critic width>, e.g. [bc,afbc-256]",
+        choice=True,
+    ),
+    Rule(
+        "pipeline.evaluate_agents",
+        lambda v, _: all(name in ("baseline", "oracle") for name in v),
+        "a list of reference agents from baseline, oracle (learned agents come from pipeline.models)",
         choice=True,
     ),
     Rule(

@@ -108,6 +108,10 @@ BAD = [
     ("train.max_updates_per_epoch=-1", "train.max_updates_per_epoch=-1"),
     ("train.device=foo", "train.device=foo"),
     ("train.device=cuda:x", "train.device=cuda:x"),
+    ("model.name=bc", "model.filter=exp"),  # the afbc section renamed: it would still train AFBC
+    ("pipeline.models=[afbc]", "pipeline.models=[afbc]"),
+    ("pipeline.models=[]", "pipeline.models=[]"),
+    ("pipeline.evaluate_agents=[baselin]", "pipeline.evaluate_agents=[baselin]"),
     ("pipeline.reprs=[foo]", "pipeline.reprs=[foo]"),
     ("pipeline.reprs=[pixel,lidar]", "pipeline.reprs=[pixel,lidar]"),  # lidar's route hint is on
     ("evaluate.games=0", "evaluate.games=0"),
