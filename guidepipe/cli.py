@@ -83,7 +83,7 @@ def compose(stage: str, overrides: list[str], multirun: bool = False, ranges: bo
     from hydra.core.global_hydra import GlobalHydra
 
     from guidepipe.config import register_configs
-    from guidepipe.validation import check_ranges
+    from guidepipe.validation import check_known_keys, check_ranges
 
     register_configs()
     GlobalHydra.instance().clear()
@@ -95,6 +95,7 @@ def compose(stage: str, overrides: list[str], multirun: bool = False, ranges: bo
         raise ConfigError(_config_message(stage, err)) from err
     finally:
         GlobalHydra.instance().clear()
+    check_known_keys(cfgs[0])  # a sweep's values share their keys
     for cfg in cfgs if ranges else ():  # every value of a sweep, before the first job starts
         check_ranges(cfg)
     return cfgs[0]

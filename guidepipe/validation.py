@@ -279,3 +279,60 @@ def check_ranges(cfg: DictConfig) -> None:
     raise ConfigError(
         "; ".join(found) + f". Fix the {which} (`guidepipe {stage} --help` lists every key with its default)."
     )
+
+
+def unknown_keys(cfg: DictConfig) -> list[str]:
+    """Keys of ``cfg`` the typed schema does not have (added with ``+key=value``): no stage reads
+    them, so a misspelt ``+train.epoch=3`` would otherwise pass silently. Free-form dict fields of
+    the schema (``agent.checkpoints``) take any key; ``hydra`` is Hydra's own."""
+    from guidepipe.config import GuidepipeConfig
+
+    schema = OmegaConf.structured(GuidepipeConfig)
+    found: list[str] = []
+
+    def walk(node: DictConfig, reference: DictConfig, prefix: str) -> None:
+        if reference._metadata.object_type in (None, dict):  # a plain dict field: any key
+            return
+        for key in node:
+            path = f"{prefix}{key}"
+            if key not in reference:
+                found.append(path)
+                continue
+            child, ref = node._get_node(key), reference._get_node(key)
+            if isinstance(child, DictConfig) and isinstance(ref, DictConfig):
+                walk(child, ref, f"{path}.")
+
+    walk(cfg, schema, "")
+    return [k for k in found if k.split(".")[0] not in ("hydra", "stage")]  # stage: set by the CLI
+
+
+def check_known_keys(cfg: DictConfig) -> None:
+    """Raise ConfigError naming every key no stage reads, with the nearest real key."""
+    import difflib
+
+    found = unknown_keys(cfg)
+    if not found:
+        return
+    stage = OmegaConf.select(cfg, "stage", default="STAGE")
+    known = _all_keys(OmegaConf.to_container(cfg, resolve=False))
+    parts = []
+    for key in found:
+        alike = [k for k in known if k not in found and k.count(".") == key.count(".")]  # same depth
+        near = difflib.get_close_matches(key, alike, n=1)
+        parts.append(f"{key} (did you mean {near[0]}?)" if near else key)
+    raise ConfigError(
+        f"{', '.join(parts)} {'is not a key' if len(found) == 1 else 'are not keys'} of the configuration: "
+        f"added with +key=value, no stage reads {'it' if len(found) == 1 else 'them'}. Fix the spelling "
+        f"and drop the + (`guidepipe {stage} --help` lists every key with its default); + is for "
+        "agent.checkpoints.NAME=path."
+    )
+
+
+def _all_keys(node: Any, prefix: str = "") -> list[str]:
+    if not isinstance(node, dict):
+        return []
+    keys = []
+    for k, v in node.items():
+        keys.append(f"{prefix}{k}")
+        keys += _all_keys(v, f"{prefix}{k}.")
+    return keys

@@ -132,6 +132,23 @@ def test_out_of_range_values_are_refused(override, named):
     assert "guidepipe train --help" in message
 
 
+@pytest.mark.parametrize(
+    ("override", "named", "hint"),
+    [("+train.epoch=3", "train.epoch", "train.epochs"), ("+seedx=1", "seedx", "seed")],
+)
+def test_keys_no_stage_reads_are_refused_with_the_nearest_real_key(override, named, hint):
+    with pytest.raises(ConfigError) as err:
+        compose("train", [override])
+    message = str(err.value)
+    assert f"{named} (did you mean {hint}?)" in message and "no stage reads" in message
+    assert "\n" not in message
+
+
+def test_plus_still_names_checkpoints():
+    cfg = compose("evaluate", ["agent.agents=[mine]", "+agent.checkpoints.mine=path/best.pt"])
+    assert cfg.agent.checkpoints.mine == "path/best.pt"
+
+
 def test_comparison_names_the_representations_the_package_has():
     from guidepipe.representations import NAMES
     from guidepipe.validation import REPRS
