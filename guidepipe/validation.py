@@ -136,6 +136,10 @@ RULES: tuple[Rule, ...] = (
     above("agent.temperature", 0, "1 samples the policy as trained, lower sharpens it"),
     one_of("collect.source", ("scripted", "import"), "e.g. collect=import"),
     at_least("collect.games", 1, "the scripted source needs at least one game", integer=True, when=_scripted),
+    at_least(
+        "collect.games", 0, "the first N recorded games; 0 imports all", integer=True,
+        when=lambda cfg: not _scripted(cfg),
+    ),  # fmt: skip
     at_least("collect.seed", 0, integer=True),
     at_least("collect.max_steps", 1, "step limit of a collected game", integer=True),
     every_entry("collect.obstacle_counts", 0, "obstacles per map; empty: collect_env.n_obstacles"),

@@ -5,7 +5,7 @@ defaults:
 
 source: import
 name: human-human-smallmap
-games: 0
+games: 0  # the first N recorded games (in number order); 0: all of them
 seed: 0
 obstacle_counts: []
 path: ${paths.shared}/datasets/human-human-smallmap/raw  # paths.shared=DIR points at another copy

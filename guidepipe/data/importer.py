@@ -136,6 +136,16 @@ def _id(path: Path, pattern: re.Pattern) -> str:
     return pattern.match(path.name).group(1)
 
 
+def select_games(games: list[GameFiles], limit: int, directory: Path) -> list[GameFiles]:
+    """The first ``limit`` games (collect.games; 0: all of them)."""
+    if limit > len(games):
+        raise GuidepipeError(
+            f"collect.games={limit}, but {directory} holds {len(games)} games; import them all with "
+            f"collect.games=0 or give at most {len(games)}."
+        )
+    return games[:limit] if limit > 0 else games
+
+
 def find_games(directory: Path) -> list[GameFiles]:
     """The games of ``directory`` in number order; a game without a map file (or a map without a
     game), a duplicated game number and a folder named like a game file raise."""
@@ -346,10 +356,13 @@ def input_hash(directory: Path, games: list[GameFiles]) -> str:
     return h.hexdigest()
 
 
-def import_recordings(directory: str | Path, params: EnvParams) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
-    """(frames, maps, summary) of every game in ``directory``; raises on the first broken file."""
+def import_recordings(
+    directory: str | Path, params: EnvParams, limit: int = 0
+) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
+    """(frames, maps, summary) of every game in ``directory`` (the first ``limit`` in number order
+    when ``limit`` > 0); raises on the first broken file."""
     directory = Path(directory)
-    games = find_games(directory)
+    games = select_games(find_games(directory), limit, directory)
     frames, goals, obstacles, totals = [], [], [], {}
     for files in games:
         goal, obs = read_map(files.map, params)

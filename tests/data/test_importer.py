@@ -202,3 +202,25 @@ def test_preprocess_refuses_an_import_whose_recordings_changed(games, compose_cf
     game.write_text(game.read_text().replace("12:00:00", "12:00:01", 1))
     with pytest.raises(GuidepipeError, match="changed after .* was imported from them"):
         preprocess.run(cfg, NullTracker())
+
+
+def test_collect_games_imports_the_first_recorded_games(games, compose_cfg):
+    frames, maps, summary = import_recordings(games, PARAMS, limit=1)
+    assert summary["games"] == 1 and set(frames.episode) == {0} and len(maps) == 1
+    cfg = compose_cfg("collect=import", f"collect.path={games}", "collect.games=1")
+    assert collect.run(cfg, NullTracker())["counts"]["episodes"] == 1
+    with pytest.raises(GuidepipeError, match=r"collect.games=3, but .* holds 2 games"):
+        import_recordings(games, PARAMS, limit=3)
+
+
+def test_a_partial_import_is_not_refused_as_changed(games, compose_cfg):
+    from guidepipe.stages import preprocess
+
+    cfg = compose_cfg(
+        "collect=import", f"collect.path={games}", "collect.games=1", "repr=world", stage="preprocess"
+    )
+    collect.run(cfg, NullTracker())
+    game = games / "game_data_01.csv"  # a game the partial import did not read
+    game.write_text(game.read_text().replace("12:00:00", "12:00:01", 1))
+    assert "12:00:01" in game.read_text()
+    assert preprocess.run(cfg, NullTracker())["rows"] > 0
