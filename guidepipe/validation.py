@@ -137,7 +137,10 @@ RULES: tuple[Rule, ...] = (
     one_of("collect.source", ("scripted", "import"), "e.g. collect=import"),
     at_least("collect.games", 1, "the scripted source needs at least one game", integer=True, when=_scripted),
     at_least(
-        "collect.games", 0, "the first N recorded games; 0 imports all", integer=True,
+        "collect.games",
+        0,
+        "the first N recorded games; 0 imports all",
+        integer=True,
         when=lambda cfg: not _scripted(cfg),
     ),  # fmt: skip
     at_least("collect.seed", 0, integer=True),

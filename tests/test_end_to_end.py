@@ -31,6 +31,11 @@ def test_guidepipe_all_runs_end_to_end_and_reuses_its_outputs(tmp_path):
     assert all(r["diff_vs_bc_ci_low"] <= r["diff_vs_bc"] <= r["diff_vs_bc_ci_high"] for r in afbc)
     assert all(r.get("diff_vs_bc") is None for r in rows if r["agent"] != "afbc-128")
     assert (tmp_path / "outputs" / "mlflow.db").stat().st_size > 0
+    summaries = [
+        json.loads(p.read_text()) for p in (tmp_path / "outputs" / "checkpoints").glob("*/summary.json")
+    ]
+    run_dirs = {Path(s["run_dir"]) for s in summaries}  # one training folder per model, none shared
+    assert len(run_dirs) == 2 and all((d / "config.yaml").exists() for d in run_dirs)
 
     second = guidepipe(*args)
     assert second.returncode == 0, second.stderr[-3000:]

@@ -129,7 +129,9 @@ def fingerprint(cfg: DictConfig) -> dict:
     out = {"config": config, "config_hash": keys.digest(config)}
     if cfg.collect.source == "import":
         folder = keys.resolve_input(cfg, cfg.collect.path)
-        out["input_hash"] = input_hash(folder, select_games(find_games(folder), int(cfg.collect.games), folder))
+        out["input_hash"] = input_hash(
+            folder, select_games(find_games(folder), int(cfg.collect.games), folder)
+        )
     return out
 
 

@@ -51,9 +51,11 @@ def checkpoint_for_agent(cfg: DictConfig, name: str) -> Path:
 def _run_dir(cfg: DictConfig) -> Path:
     from hydra.core.hydra_config import HydraConfig
 
-    if HydraConfig.initialized():
-        return Path(HydraConfig.get().runtime.output_dir)
-    return Path(cfg.paths.root) / cfg.paths.outputs / "train" / checkpoint_key(cfg)
+    if not HydraConfig.initialized():
+        return Path(cfg.paths.root) / cfg.paths.outputs / "train" / checkpoint_key(cfg)
+    out = Path(HydraConfig.get().runtime.output_dir)
+    # `all` trains several models in one Hydra run: each gets its own folder there
+    return out if cfg.get("stage") == "train" else out / f"train-{checkpoint_key(cfg)}"
 
 
 def _copy_atomic(src: Path, dst: Path) -> None:
