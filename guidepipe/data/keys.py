@@ -23,11 +23,11 @@ PROCESSED_SECTIONS = ("collect", "collect_env", "human", "repr", "preprocess")
 # The yaml group that holds each section's defaults (for rebuilding a command outside a Hydra run).
 GROUP_OF = {
     "collect": "collect", "collect_env": "env", "human": "human", "repr": "repr", "preprocess": "preprocess",
-    "paths": "paths",
+    "model": "model", "train": "train", "paths": "paths",
 }  # fmt: skip
 DEFAULT_CHOICE = {
     "collect": "scripted", "collect_env": "recordings", "human": "epsilon_follow", "repr": "lidar",
-    "preprocess": "default", "paths": "default",
+    "preprocess": "default", "model": "afbc", "train": "default", "paths": "default",
 }  # fmt: skip
 
 

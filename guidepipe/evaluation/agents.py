@@ -80,7 +80,18 @@ def build_agents(cfg: DictConfig, params: EnvParams) -> dict:
     return agents
 
 
+MODEL_CHOICE_KEYS = ("model=", "model.name=", "model.filter=", "model.critic_width=")
+
+
 def _train_command(cfg: DictConfig, name: str) -> str:
-    model, _, width = name.partition("-")
-    extra = f" model.critic_width={width}" if width else ""
-    return f"guidepipe train model={model}{extra} repr={cfg.repr.name} collect={cfg.collect.source}"
+    """The train command whose checkpoint this evaluation would find: this run's data, repr, train
+    and paths overrides (as the preprocess hints keep them), with the model of agent ``name``."""
+    from guidepipe.data import keys
+    from guidepipe.stages.train import TRAIN_SECTIONS
+    from guidepipe.stages.variants import with_model
+
+    line = keys.command("train", with_model(cfg, name), TRAIN_SECTIONS)
+    kept = [t for t in line.split(" ")[2:] if not t.lstrip("'").startswith(MODEL_CHOICE_KEYS)]
+    kind, _, width = name.partition("-")
+    model = [f"model={kind}", *([f"model.critic_width={width}"] if width else [])]
+    return " ".join(["guidepipe", "train", *model, *kept])
