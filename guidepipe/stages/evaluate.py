@@ -34,9 +34,10 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
                 "seed": cfg.evaluate.seed,
             }
         )
-        if cfg.evaluate.reuse and (cache / "results.json").exists():
+        cached = _cached_rows(cache) if cfg.evaluate.reuse else None
+        if cached is not None:
             shutil.copytree(cache, out, dirs_exist_ok=True)
-            rows = json.loads((out / "results.json").read_text())["rows"]
+            rows = cached
             print(
                 f"evaluate: reusing {cache} (same agents, checkpoints, env and suites; evaluate.reuse=false replays)"
             )
@@ -150,6 +151,21 @@ def _cache_dir(cfg: DictConfig, agents: dict) -> Path:
         if path is not None and path.exists():
             sections["checkpoints"][name] = hashlib.sha256(path.read_bytes()).hexdigest()
     return Path(cfg.paths.root) / cfg.paths.outputs / "evaluate" / "cache" / digest(sections)
+
+
+def _cached_rows(cache: Path) -> list[dict] | None:
+    """The rows of a cache entry; None if there is none, or it is unreadable (then it is replayed
+    and rewritten: the cache holds derived results only)."""
+    path = cache / "results.json"
+    if not path.exists():
+        return None
+    try:
+        rows = json.loads(path.read_text())["rows"]
+        rows[0]["success_rate"]
+    except (ValueError, KeyError, IndexError, TypeError) as err:
+        print(f"note: cached results {path} are unreadable ({type(err).__name__}); playing the games again.")
+        return None
+    return rows
 
 
 def _store(out: Path, cache: Path) -> None:

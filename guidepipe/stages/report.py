@@ -32,7 +32,18 @@ def find_results(cfg: DictConfig) -> Path:
                 f"no evaluation results to report on ({latest} is missing); run `guidepipe evaluate` "
                 "first, or point report.results at a results.json."
             )
-        path = Path(json.loads(latest.read_text())["run_dir"]) / "results.json"
+        try:
+            path = Path(json.loads(latest.read_text())["run_dir"]) / "results.json"
+        except (ValueError, KeyError, TypeError) as err:
+            raise GuidepipeError(
+                f"{latest} does not name an evaluate run ({type(err).__name__}: {err}); run `guidepipe "
+                "evaluate` again to rewrite it, or point report.results at a results.json."
+            ) from err
+        if not path.exists():
+            raise GuidepipeError(
+                f"the latest evaluate run ({latest}) names {path}, which no longer exists; run `guidepipe "
+                "evaluate` again, or point report.results at a results.json."
+            )
     if not path.exists():
         raise GuidepipeError(
             f"report.results: {path} does not exist; give the results.json of an evaluate run."

@@ -41,3 +41,16 @@ def test_evaluate_with_no_playable_agent_names_the_train_command(compose_cfg, tm
     with pytest.raises(GuidepipeError, match="guidepipe train model=afbc model.critic_width=256"):
         evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "run")
     assert not (tmp_path / "run" / "results.json").exists()
+
+
+def test_an_unreadable_cache_entry_is_played_again_and_rewritten(compose_cfg, tmp_path, capsys):
+    cfg = compose_cfg("agent.agents=[baseline]", "evaluate.suites=[0]", "evaluate.games=6", stage="evaluate")
+    first = evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "run1")
+    (cache,) = (tmp_path / "outputs" / "evaluate" / "cache").iterdir()
+    (cache / "results.json").write_text('{"rows": [')  # cut off
+    capsys.readouterr()
+    second = evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "run2")
+    assert "unreadable" in capsys.readouterr().out
+    assert second["results"] == first["results"]
+    assert json.loads((tmp_path / "run2" / "results.json").read_text())["rows"] == first["results"]
+    assert json.loads((cache / "results.json").read_text())["rows"] == first["results"]

@@ -137,3 +137,16 @@ def test_training_table_names_the_appended_features():
     assert repr_label({"name": "world", "options": {"route": False, "history": 2}}) == "world+history2"
     assert repr_label({"name": "pixel", "options": {}}) == "pixel"
     assert repr_label({}) == "?"
+
+
+def test_report_names_a_broken_or_stale_latest_run(compose_cfg, tmp_path):
+    latest = tmp_path / "outputs" / "evaluate" / "latest.json"
+    latest.parent.mkdir(parents=True)
+    cfg = compose_cfg(stage="report")
+    latest.write_text("{not json")
+    with pytest.raises(GuidepipeError, match="does not name an evaluate run"):
+        report.run(cfg, NullTracker())
+    latest.write_text(json.dumps({"run_dir": str(tmp_path / "gone")}))
+    with pytest.raises(GuidepipeError, match="no longer exists"):
+        report.run(cfg, NullTracker())
+    assert not (tmp_path / "outputs" / "report").exists()
