@@ -21,7 +21,7 @@ defaults:
   - _self_
 
 stage: ???
-seed: 0
+seed: 0  # the top-level seed=N seeds the data, the split and the training: collect, preprocess, train (evaluate.seed stays fixed: the same games)
 
 hydra:
   callbacks:

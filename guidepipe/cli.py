@@ -108,7 +108,8 @@ def show_stage_help(stage: str, overrides: list[str]) -> None:
     print(f"guidepipe {stage}: {SUMMARIES[stage]}\n")
     sections = SECTIONS[stage] or [k for k in cfg if k != "stage"]
     print(OmegaConf.to_yaml({k: cfg[k] for k in sections}, resolve=False))
-    print("Override any key as key=value, e.g. " + f"`guidepipe {stage} {sections[0]}.<key>=<value>`.")
+    example = next((k for k in sections if OmegaConf.is_dict(cfg[k])), sections[0])  # a section, not `seed`
+    print("Override any key as key=value, e.g. " + f"`guidepipe {stage} {example}.<key>=<value>`.")
 
 
 def run_stage(cfg) -> dict:

@@ -73,3 +73,13 @@ def test_the_recordings_path_follows_paths_shared():
     assert default.collect.path == "../shared/datasets/human-human-smallmap/raw"
     moved = compose_stage("collect", ["collect=import", "paths.shared=/data/shared"])
     assert moved.collect.path == "/data/shared/datasets/human-human-smallmap/raw"
+
+
+def test_the_top_level_seed_seeds_collect_preprocess_and_train():
+    from guidepipe.cli import compose as compose_stage
+
+    cfg = compose_stage("all", ["seed=5"])
+    assert (cfg.collect.seed, cfg.preprocess.seed, cfg.train.seed, cfg.evaluate.seed) == (5, 5, 5, 12345)
+    assert compose_stage("all", ["seed=5", "collect.seed=7"]).collect.seed == 7
+    default = compose_stage("all", [])
+    assert (default.collect.seed, default.preprocess.seed, default.train.seed) == (0, 0, 0)

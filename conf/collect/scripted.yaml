@@ -6,7 +6,7 @@
 source: scripted
 name: scripted
 games: 200
-seed: 0
+seed: ${seed}  # the top-level seed=N (0) unless set here
 path: ""
 obstacle_counts: []  # games split evenly over these counts; empty: collect_env.n_obstacles in every game
 max_steps: 1000  # longer than collect_env.max_steps: the recordings run up to ~700 frames

@@ -1,3 +1,3 @@
 val_fraction: 0.2
-seed: 0
+seed: ${seed}  # the top-level seed=N (0) unless set here
 remove_idle: true

@@ -5,7 +5,7 @@ ema: 0.998  # keep and play an average of the policy weights: validation accurac
 keyframe_weight: 1.0  # loss weight of the rows where the demonstrator changed its action (1: all rows alike)
 weight_decay: 0.0
 patience: 8
-seed: 0
+seed: ${seed}  # the top-level seed=N (0) unless set here
 device: auto
 threads: 0
 resume: false

@@ -116,6 +116,13 @@ def _load_group(conf: Path, group: str, choice: str) -> dict:
     return OmegaConf.to_container(OmegaConf.merge(merged, node))
 
 
+def _interpolated(cfg: DictConfig, value: Any) -> Any:
+    """``${key}`` as ``cfg``'s value of key; other values unchanged."""
+    if isinstance(value, str) and value.startswith("${") and value.endswith("}"):
+        return OmegaConf.select(cfg, value[2:-1], default=value)
+    return value
+
+
 def _rebuilt_overrides(cfg: DictConfig, names: tuple[str, ...]) -> list[str]:
     """Group choices and key overrides that turn conf/ defaults into ``cfg`` (for the named sections)."""
     conf = Path(os.environ.get("GUIDEPIPE_CONF", Path(__file__).resolve().parents[2] / "conf"))
@@ -125,6 +132,8 @@ def _rebuilt_overrides(cfg: DictConfig, names: tuple[str, ...]) -> list[str]:
         if choice != DEFAULT_CHOICE[name]:
             out.append(f"{name}={choice}" if group == name else f"{group}@{name}={choice}")
         base = _flat(_load_group(conf, group, choice), f"{name}.")
+        # a default that points at another key (seed: ${seed}) stands for that key's value here
+        base = {k: _interpolated(cfg, v) for k, v in base.items()}
         current = _flat(OmegaConf.to_container(cfg[name], resolve=True), f"{name}.")
         out += [f"{k}={_format(v)}" for k, v in current.items() if k not in base or base[k] != v]
     return out
