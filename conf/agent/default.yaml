@@ -1,6 +1,6 @@
 # Agents played by `guidepipe evaluate`. Learned agents are found by name in train runs (see README).
 name: default
-agents: [baseline]
+agents: [baseline, oracle, bc, afbc-128, afbc-256, afbc-512]  # learned ones without a checkpoint are skipped with a note
 checkpoints: {}
 greedy: false  # sample from the policy: measured better than argmax on a validation seed (README)
 temperature: 0.5  # sample from pi^(1/T): 0.5 beat 1 (and argmax) on the validation seed (README)
