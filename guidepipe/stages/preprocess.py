@@ -135,6 +135,13 @@ def build(cfg: DictConfig, raw: RawDataset, target, console: Console) -> dict:
     table = build_transitions(
         kept, float(cfg.collect_env.gamma), float(cfg.preprocess.val_fraction), int(cfg.preprocess.seed)
     )
+    episodes = int(table["episode"].nunique())
+    if episodes < 2:  # train needs an episode on each side of the split
+        raise GuidepipeError(
+            f"{raw.path} holds {episodes} episode with frames left after removing idle ones; the split by "
+            "episode needs at least 2 (one for training, one for validation). Collect more games "
+            "(collect.games) under a new collect.name."
+        )
     sections = keys.sections(cfg, keys.PROCESSED_SECTIONS)
     meta = {
         "config": sections,

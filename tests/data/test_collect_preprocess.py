@@ -174,3 +174,12 @@ def test_preprocess_history_equals_a_live_agents_memory(pre_cfg):
     assert len(rows) < len(frames)
     for row in rows:
         np.testing.assert_array_equal(ds.obs[row], online[int(ds.transitions.t.iloc[row])])
+
+
+def test_one_game_is_refused_before_features_are_written(compose_cfg, tmp_path):
+    one = (*SMALL, "collect.games=1", "collect.name=one")
+    collect.run(compose_cfg(*one), NullTracker())
+    with pytest.raises(GuidepipeError, match="needs at least 2") as err:
+        preprocess.run(compose_cfg(*one, "repr=world", stage="preprocess"), NullTracker())
+    assert "collect.games" in str(err.value)
+    assert not list((tmp_path / "data" / "processed").glob("one-*"))
