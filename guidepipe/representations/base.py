@@ -122,11 +122,13 @@ class Representation:
         self.geometry = geometry
         self._setup()
         if (options.history or options.human_clearance or options.route) and len(self.frame_shape()) != 1:
+            on = [f"repr.{key}={getattr(options, key)}" for key in OPTIONAL if getattr(options, key)]
+            off = {"history": "0", "human_clearance": "false", "route": "false"}
+            fix = " ".join(f"repr.{key}={off[key]}" for key in OPTIONAL if getattr(options, key))
             raise GuidepipeError(
-                f"repr.history={options.history} / repr.human_clearance={options.human_clearance} / "
-                f"repr.route={options.route} need flat features, but {self.name} features have shape "
-                f"{self.frame_shape()}; set them off with {self.name} (history=0, human_clearance=false, "
-                "route=false), or use a flat repr (lidar, world, egocentric)."
+                f"{' and '.join(on)} {'appends' if len(on) == 1 else 'append'} flat features, but "
+                f"{self.name} features are images of shape {self.frame_shape()}; add {fix} for "
+                f"{self.name}, or use a flat repr (lidar, world, egocentric)."
             )
 
     def _setup(self) -> None:

@@ -73,8 +73,9 @@ def test_history_needs_the_past_and_flat_features():
     rep = build(ReprConfig(name="world", history=2), PARAMS)
     with pytest.raises(GuidepipeError, match="needs the past positions"):
         rep(random_states(PARAMS, 2, n_obstacles=1, seed=0))
-    with pytest.raises(GuidepipeError, match="need flat features"):
+    with pytest.raises(GuidepipeError, match="repr.history=2 appends flat features") as err:
         build(ReprConfig(name="pixel", history=2), PARAMS)
+    assert "add repr.history=0 for pixel" in str(err.value) and "route" not in str(err.value)
     with pytest.raises(GuidepipeError, match="history"):
         build(ReprConfig(name="lidar", history=-1), PARAMS)
 
