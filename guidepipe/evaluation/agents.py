@@ -27,7 +27,8 @@ def checkpoint_for(cfg: DictConfig, name: str) -> Path | None:
     root = Path(cfg.paths.root)
     if name in cfg.agent.checkpoints:
         path = Path(cfg.agent.checkpoints[name])
-        return path if path.is_absolute() else root / path
+        path = path if path.is_absolute() else root / path
+        return path / "best.pt" if path.is_dir() else path  # a checkpoint folder stands for its best.pt
     from guidepipe.stages.train import checkpoint_for_agent
 
     return checkpoint_for_agent(cfg, name)

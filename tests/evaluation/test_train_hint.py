@@ -20,3 +20,18 @@ def test_the_hint_trains_the_checkpoint_evaluate_looks_for(name, overrides, tmp_
     assert hint.startswith("guidepipe train ")
     trained = compose("train", shlex.split(hint)[2:])
     assert checkpoint_dir(trained) / "best.pt" == checkpoint_for_agent(cfg, name)
+
+
+def test_a_checkpoint_folder_stands_for_its_best_pt(tmp_path):
+    from guidepipe.evaluation.agents import checkpoint_for
+
+    folder = tmp_path / "outputs" / "checkpoints" / "mine"
+    folder.mkdir(parents=True)
+    cfg = compose(
+        "evaluate", [f"paths.root={tmp_path}", "agent.agents=[mine]", f"+agent.checkpoints.mine={folder}"]
+    )
+    assert checkpoint_for(cfg, "mine") == folder / "best.pt"
+    relative = compose(
+        "evaluate", [f"paths.root={tmp_path}", "+agent.checkpoints.mine=outputs/checkpoints/mine"]
+    )
+    assert checkpoint_for(relative, "mine") == folder / "best.pt"
