@@ -83,7 +83,7 @@ def compose(stage: str, overrides: list[str], multirun: bool = False, ranges: bo
     from hydra.core.global_hydra import GlobalHydra
 
     from guidepipe.config import register_configs
-    from guidepipe.validation import check_known_keys, check_ranges
+    from guidepipe.validation import check_device, check_known_keys, check_ranges
 
     register_configs()
     GlobalHydra.instance().clear()
@@ -98,6 +98,7 @@ def compose(stage: str, overrides: list[str], multirun: bool = False, ranges: bo
     check_known_keys(cfgs[0])  # a sweep's values share their keys
     for cfg in cfgs if ranges else ():  # every value of a sweep, before the first job starts
         check_ranges(cfg)
+        check_device(cfg)
     return cfgs[0]
 
 

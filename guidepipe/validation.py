@@ -343,3 +343,18 @@ def _all_keys(node: Any, prefix: str = "") -> list[str]:
         keys.append(f"{prefix}{k}")
         keys += _all_keys(v, f"{prefix}{k}.")
     return keys
+
+
+def check_device(cfg: DictConfig) -> None:
+    """A named accelerator (train.device=cuda, cuda:1, mps) must exist here: refused at compose with
+    exit 2, before any data is loaded (auto and cpu need no check, and no torch import)."""
+    device = OmegaConf.select(cfg, "train.device", default="auto")
+    if device in ("auto", "cpu"):
+        return
+    from guidepipe.algos.trainer import pick_device
+    from guidepipe.errors import GuidepipeError
+
+    try:
+        pick_device(str(device))
+    except GuidepipeError as err:
+        raise ConfigError(str(err)) from None

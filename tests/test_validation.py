@@ -179,7 +179,7 @@ def test_good_edges_pass():
         [
             "train.ema=0",
             "train.patience=0",
-            "train.device=cuda:1",  # a valid name: whether the machine has it is checked at run time
+            "train.device=cpu",
             "human.epsilon=1",
             "env.gamma=1",
             "env.obstacle_min=100",
@@ -213,6 +213,15 @@ def test_a_missing_device_names_train_device(device):
         pick_device(device)
     assert "train.device=auto" in str(err.value) and "train.device=cpu" in str(err.value)
     assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("device", ["cuda", "cuda:3", "mps"])
+def test_a_missing_device_is_refused_at_compose(device):
+    if _machine_has(device):
+        pytest.skip(f"this machine has {device}")
+    with pytest.raises(ConfigError, match=f"train.device={device} is not available"):
+        compose("train", [f"train.device={device}"])
+    compose("train", [f"train.device={device}"], ranges=False)  # --help still shows the value
 
 
 def test_cpu_and_auto_devices():
