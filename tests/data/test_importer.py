@@ -214,13 +214,15 @@ def test_collect_games_imports_the_first_recorded_games(games, compose_cfg):
 
 
 def test_a_partial_import_is_not_refused_as_changed(games, compose_cfg):
-    from guidepipe.stages import preprocess
+    from guidepipe.data.raw import read_raw
+    from guidepipe.stages.preprocess import _check_recordings_unchanged
 
-    cfg = compose_cfg(
-        "collect=import", f"collect.path={games}", "collect.games=1", "repr=world", stage="preprocess"
-    )
-    collect.run(cfg, NullTracker())
+    cfg = compose_cfg("collect=import", f"collect.path={games}", "collect.games=1", stage="preprocess")
+    raw = read_raw(collect.run(cfg, NullTracker())["path"])
     game = games / "game_data_01.csv"  # a game the partial import did not read
     game.write_text(game.read_text().replace("12:00:00", "12:00:01", 1))
     assert "12:00:01" in game.read_text()
-    assert preprocess.run(cfg, NullTracker())["rows"] > 0
+    _check_recordings_unchanged(cfg, raw)  # no error: the game it read is unchanged
+    (games / "game_data_00.csv").write_text((games / "game_data_00.csv").read_text().replace("12:00:00", "12:00:02", 1))
+    with pytest.raises(GuidepipeError, match="changed after"):
+        _check_recordings_unchanged(cfg, raw)
