@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shlex
 from pathlib import Path
 
 from omegaconf import DictConfig
@@ -91,8 +92,8 @@ def _train_command(cfg: DictConfig, name: str) -> str:
     from guidepipe.stages.train import TRAIN_SECTIONS
     from guidepipe.stages.variants import with_model
 
-    line = keys.command("train", with_model(cfg, name), TRAIN_SECTIONS)
-    kept = [t for t in line.split(" ")[2:] if not t.lstrip("'").startswith(MODEL_CHOICE_KEYS)]
+    line = shlex.split(keys.command("train", with_model(cfg, name), TRAIN_SECTIONS))
+    kept = [t for t in line[2:] if not t.startswith(MODEL_CHOICE_KEYS)]
     kind, _, width = name.partition("-")
     model = [f"model={kind}", *([f"model.critic_width={width}"] if width else [])]
-    return " ".join(["guidepipe", "train", *model, *kept])
+    return shlex.join(["guidepipe", "train", *model, *kept])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from guidepipe.env.human import COLLISION_CAUSES
@@ -54,6 +56,11 @@ def summarize(
         delta, d_low, d_high = paired_difference(rollout.success, bc.success)
         row.update({"diff_vs_bc": delta, "diff_vs_bc_ci_low": d_low, "diff_vs_bc_ci_high": d_high})
     return row
+
+
+def is_missing(value) -> bool:
+    """No value here: None (null in results.json) or NaN (an empty cell of a table)."""
+    return value is None or (isinstance(value, float) and math.isnan(value))
 
 
 def format_rate(row: dict) -> str:

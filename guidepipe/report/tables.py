@@ -6,6 +6,7 @@ import html
 import math
 
 from guidepipe.env.human import COLLISION_CAUSES
+from guidepipe.evaluation.metrics import is_missing
 
 # The paper's Table 1: success rate (%) over 200 games per agent.
 PAPER_TABLE1 = {
@@ -82,7 +83,7 @@ def full_table(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
                 " / ".join(_pct(r.get(f"collision_{name}_rate")) for name in COLLISION_CAUSES.values()),
                 _pct(r["timeout_rate"]),
                 _pct(r["loop_rate"]),
-                "-" if _isnan(steps) else f"{steps:.0f}",
+                "-" if is_missing(steps) else f"{steps:.0f}",
                 f"{r['robot_bumps_per_game']:.2f}",
                 _paired(r, "diff_vs_baseline", "diff_ci_low", "diff_ci_high"),
                 _paired(r, "diff_vs_bc", "diff_vs_bc_ci_low", "diff_vs_bc_ci_high"),
@@ -93,13 +94,9 @@ def full_table(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
 
 def _paired(row: dict, key: str, low: str, high: str) -> str:
     """'+8.0 [+4.1, +12.5]' in percentage points, or '-' where the row has no such comparison."""
-    if _isnan(row.get(key)):
+    if is_missing(row.get(key)):
         return "-"
     return f"{100 * row[key]:+.1f} [{100 * row[low]:+.1f}, {100 * row[high]:+.1f}]"
-
-
-def _isnan(value) -> bool:
-    return value is None or (isinstance(value, float) and math.isnan(value))
 
 
 def markdown(header: list[str], body: list[list[str]]) -> str:

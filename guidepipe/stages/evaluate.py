@@ -15,7 +15,7 @@ from guidepipe.data.atomic import atomic_dir
 from guidepipe.data.keys import digest
 from guidepipe.env.human import COLLISION_CAUSES
 from guidepipe.evaluation.agents import build_agents, checkpoint_for
-from guidepipe.evaluation.metrics import format_rate, loop_flags, summarize
+from guidepipe.evaluation.metrics import format_rate, is_missing, loop_flags, summarize
 from guidepipe.evaluation.rollout import make_suite, play
 from guidepipe.files import atomic_write_text, run_dir
 
@@ -64,7 +64,7 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
                     **{
                         f"{prefix}.{key}": row[key]
                         for key in ("diff_vs_baseline", "diff_vs_bc")
-                        if not _missing(row.get(key))
+                        if not is_missing(row.get(key))
                     },
                 }
             )
@@ -97,11 +97,6 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
     return rows
 
 
-def _missing(value) -> bool:
-    """No paired difference in this row (None from results.json, NaN from a table)."""
-    return value is None or value != value
-
-
 def _causes(row: dict) -> str:
     """' (random step 2.5, follow run 2.5, pull 0.5)': what walked the human into an obstacle, when any did."""
     if not row.get("human_collision_rate"):
@@ -122,7 +117,7 @@ def _print_row(row: dict) -> None:
 
 def _vs_bc(row: dict) -> str:
     """'  vs bc +1.0 [-2.1, +4.0]': an AFBC agent's paired difference to BC, when BC played too."""
-    if _missing(row.get("diff_vs_bc")):
+    if is_missing(row.get("diff_vs_bc")):
         return ""
     return (
         f"  vs bc {100 * row['diff_vs_bc']:+.1f} [{100 * row['diff_vs_bc_ci_low']:+.1f}, "
