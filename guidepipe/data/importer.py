@@ -136,19 +136,10 @@ def _id(path: Path, pattern: re.Pattern) -> str:
     return pattern.match(path.name).group(1)
 
 
-def select_games(games: list[GameFiles], limit: int, directory: Path) -> list[GameFiles]:
-    """The first ``limit`` games (collect.games; 0: all of them)."""
-    if limit > len(games):
-        raise GuidepipeError(
-            f"collect.games={limit}, but {directory} holds {len(games)} games; import them all with "
-            f"collect.games=0 or give at most {len(games)}."
-        )
-    return games[:limit] if limit > 0 else games
-
-
-def find_games(directory: Path) -> list[GameFiles]:
-    """The games of ``directory`` in number order; a game without a map file (or a map without a
-    game), a duplicated game number and a folder named like a game file raise."""
+def find_games(directory: Path, limit: int = 0) -> list[GameFiles]:
+    """The games of ``directory`` in number order, the first ``limit`` of them when ``limit`` > 0
+    (collect.games); a game without a map file (or a map without a game), a duplicated game number,
+    a folder named like a game file and a ``limit`` beyond the games there raise."""
     if not directory.is_dir():
         raise GuidepipeError(
             f"collect.path={directory} is not a folder; point it at the folder holding map_data_NN.csv and "
@@ -170,7 +161,13 @@ def find_games(directory: Path) -> list[GameFiles]:
                 f"{directory / f'map_data_{_id(game, GAME_RE)}.csv'} is missing; {game.name} needs its map "
                 "file beside it. Add it or remove the game file."
             )
-    return [GameFiles(n, games[n], maps[n]) for n in sorted(games)]
+    if limit > len(games):
+        raise GuidepipeError(
+            f"collect.games={limit}, but {directory} holds {len(games)} games; import them all with "
+            f"collect.games=0 or give at most {len(games)}."
+        )
+    found = [GameFiles(n, games[n], maps[n]) for n in sorted(games)]
+    return found[:limit] if limit > 0 else found
 
 
 def read_map(path: Path, params: EnvParams) -> tuple[np.ndarray, np.ndarray]:
@@ -362,7 +359,7 @@ def import_recordings(
     """(frames, maps, summary) of every game in ``directory`` (the first ``limit`` in number order
     when ``limit`` > 0); raises on the first broken file."""
     directory = Path(directory)
-    games = select_games(find_games(directory), limit, directory)
+    games = find_games(directory, limit)
     frames, goals, obstacles, totals = [], [], [], {}
     for files in games:
         goal, obs = read_map(files.map, params)

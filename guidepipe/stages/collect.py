@@ -26,7 +26,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from guidepipe.config import env_params
 from guidepipe.data import keys, schema
-from guidepipe.data.importer import find_games, import_recordings, input_hash, select_games
+from guidepipe.data.importer import find_games, import_recordings, input_hash
 from guidepipe.data.raw import read_manifest, write_raw
 from guidepipe.env.core import reset, step_with_human
 from guidepipe.env.human import human_policy
@@ -129,9 +129,7 @@ def fingerprint(cfg: DictConfig) -> dict:
     out = {"config": config, "config_hash": keys.digest(config)}
     if cfg.collect.source == "import":
         folder = keys.resolve_input(cfg, cfg.collect.path)
-        out["input_hash"] = input_hash(
-            folder, select_games(find_games(folder), int(cfg.collect.games), folder)
-        )
+        out["input_hash"] = input_hash(folder, find_games(folder, int(cfg.collect.games)))
     return out
 
 

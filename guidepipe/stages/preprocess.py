@@ -23,7 +23,7 @@ from guidepipe import representations
 from guidepipe.config import env_params
 from guidepipe.data import keys
 from guidepipe.data.idle import remove_idle
-from guidepipe.data.importer import find_games, input_hash, select_games
+from guidepipe.data.importer import find_games, input_hash
 from guidepipe.data.processed import write_processed
 from guidepipe.data.raw import RawDataset, maps_arrays, read_manifest, read_raw
 from guidepipe.data.transitions import build_transitions
@@ -59,7 +59,7 @@ def _check_recordings_unchanged(cfg: DictConfig, raw: RawDataset) -> None:
     folder = keys.resolve_input(cfg, cfg.collect.path)
     if not folder.is_dir():
         return
-    games = select_games(find_games(folder), int(cfg.collect.games), folder)  # the games collect read
+    games = find_games(folder, int(cfg.collect.games))  # the games collect read
     if input_hash(folder, games) != raw.manifest["input_hash"]:
         raise GuidepipeError(
             f"the recorded games in {folder} changed after {raw.path} was imported from them. Import them again "
