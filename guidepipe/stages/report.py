@@ -59,17 +59,26 @@ def find_results(cfg: DictConfig) -> Path:
     return path
 
 
-def training_runs(cfg: DictConfig) -> dict[str, dict]:
-    """Training history of every checkpoint under outputs/checkpoints/, by directory name."""
+def training_runs(cfg: DictConfig, learned: dict | None = None) -> dict[str, dict]:
+    """Training history of every checkpoint under outputs/checkpoints/, by directory name, and of
+    the evaluated agents' checkpoints that live elsewhere (a run dir, agent.checkpoints)."""
     folder = Path(cfg.paths.root) / cfg.paths.outputs / "checkpoints"
-    runs = {}
-    if not folder.exists():
-        return runs
+    files = sorted(folder.glob("*/last.pt")) if folder.exists() else []
+    for source in (learned or {}).values():
+        checkpoint = Path(source.get("checkpoint", ""))
+        last = checkpoint.parent / "last.pt"  # its history runs to the last epoch, best.pt's to the best
+        for candidate in (last, checkpoint):
+            if candidate.is_file() and candidate.parent.name == source.get("run"):
+                files.append(candidate)
+                break
     from guidepipe.algos.trainer import load_checkpoint
 
-    for last in sorted(folder.glob("*/last.pt")):
-        ckpt = load_checkpoint(last)
-        runs[last.parent.name] = {
+    runs = {}
+    for path in files:
+        if path.parent.name in runs:
+            continue
+        ckpt = load_checkpoint(path)
+        runs[path.parent.name] = {
             "model": ckpt["model"],
             "history": ckpt.get("history", []),
             "repr": repr_label(ckpt.get("representation", {})),
@@ -135,7 +144,7 @@ def _write_report(cfg: DictConfig, tmp: Path, results: dict, results_path: Path,
 def _training_sections(cfg: DictConfig, tmp: Path, plots, learned: dict | None = None) -> list:
     """Figures 2 and 3 and the training table, from the checkpoints of the evaluated agents (every
     checkpoint under outputs/checkpoints/ for results that do not name theirs)."""
-    runs = training_runs(cfg)
+    runs = training_runs(cfg, learned)
     if learned:
         used = {source["run"]: source.get("dataset", "?") for source in learned.values()}
         runs = {n: r | {"dataset": used[n]} for n, r in runs.items() if n in used}

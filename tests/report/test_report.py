@@ -130,6 +130,32 @@ def test_training_table_lists_the_evaluated_checkpoints_and_their_dataset(
     assert "afbc-w256-lidar-bbb" not in md and "Learned agents trained on: `scripted-lidar-123`" in md
 
 
+def test_training_curves_of_a_checkpoint_outside_outputs_checkpoints(compose_cfg, tmp_path, results_file):
+    """A run-dir checkpoint (guidepipe all, a multirun, agent.checkpoints) keeps its curves."""
+    from guidepipe.algos.checkpoint import FORMAT, VERSION, atomic_save
+
+    history = [
+        {"epoch": 1, "train_acc": 0.5, "val_acc": 0.45},
+        {"epoch": 2, "train_acc": 0.8, "val_acc": 0.7},
+    ]
+    model = {"name": "afbc", "filter": "exp", "critic_width": 256, "hidden": [8], "beta": 1.0, "w_max": 20.0}
+    run_dir = tmp_path / "outputs" / "multirun" / "x" / "train-afbc-w256-lidar-ccc"
+    ckpt = {"format": FORMAT, "version": VERSION, "model": model, "history": history,
+            "representation": {"name": "lidar"}}  # fmt: skip
+    atomic_save(ckpt, run_dir / "last.pt")
+    atomic_save(ckpt | {"history": history[:1]}, run_dir / "best.pt")
+    results = json.loads(results_file.read_text())
+    results["learned_agents"] = {
+        "afbc-256": {"checkpoint": str(run_dir / "best.pt"), "run": run_dir.name, "dataset": "d-1"}
+    }
+    results_file.write_text(json.dumps(results))
+    cfg = compose_cfg(f"report.results={results_file}", "report.dir=outputs/report", stage="report")
+    report.run(cfg, NullTracker())
+    md = (tmp_path / "outputs" / "report" / "report.md").read_text()
+    assert f"| {run_dir.name} | d-1 | lidar | exp | 256 | 2 | 80.0 | 70.0 |" in md  # last.pt's history
+    assert (tmp_path / "outputs" / "report" / "figures" / "afbc_accuracy.png").stat().st_size > 0
+
+
 def test_training_table_names_the_appended_features():
     from guidepipe.stages.report import repr_label
 
