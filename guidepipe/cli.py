@@ -125,8 +125,24 @@ def run_stage(cfg) -> dict:
     except GuidepipeError as err:
         if cfg.debug:
             raise
+        _remove_empty_run_dir()
         print(f"error: {err}", file=sys.stderr)
         sys.exit(err.exit_code)
+
+
+def _remove_empty_run_dir() -> None:
+    """A failed run whose dir holds only Hydra's own files (.hydra/, the job log) leaves nothing:
+    an empty run dir among real ones reads as a run that happened."""
+    import shutil
+    from pathlib import Path
+
+    from hydra.core.hydra_config import HydraConfig
+
+    if not HydraConfig.initialized():
+        return
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    if run_dir.is_dir() and all(p.name == ".hydra" or p.suffix == ".log" for p in run_dir.iterdir()):
+        shutil.rmtree(run_dir, ignore_errors=True)
 
 
 def _hydra_run(stage: str, overrides: list[str], multirun: bool) -> None:

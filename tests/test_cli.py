@@ -67,3 +67,11 @@ def test_the_recordings_readme_spelling_imports_like_collect_import():
     ]
     result = guidepipe("collect", "source=import", "import.path=/no/such/folder", "--help")
     assert result.returncode == 0 and "source: import" in result.stdout and "/no/such/folder" in result.stdout
+
+
+def test_a_failed_run_leaves_no_empty_run_dir(tmp_path):
+    """train with no processed data fails in the stage, after Hydra made its run dir."""
+    result = guidepipe("train", f"paths.root={tmp_path}", "tracking=none")
+    assert result.returncode != 0 and "error:" in result.stderr and "Traceback" not in result.stderr
+    runs = tmp_path / "outputs" / "runs" / "train"
+    assert not runs.exists() or not any(runs.iterdir())
