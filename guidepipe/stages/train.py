@@ -48,6 +48,21 @@ def checkpoint_for_agent(cfg: DictConfig, name: str) -> Path:
     return checkpoint_dir(with_model(cfg, name)) / "best.pt"
 
 
+def shorter_run(cfg: DictConfig) -> Path | None:
+    """The last.pt of this exact run trained for fewer epochs (the most there are), if any: what
+    train.resume=true with more train.epochs continues from."""
+    from omegaconf import open_dict
+
+    shorter = cfg.copy()
+    for epochs in range(int(cfg.train.epochs) - 1, 0, -1):
+        with open_dict(shorter):
+            shorter.train.epochs = epochs
+        last = checkpoint_dir(shorter) / "last.pt"
+        if last.exists():
+            return last
+    return None
+
+
 def _run_dir(cfg: DictConfig) -> Path:
     from hydra.core.hydra_config import HydraConfig
 
@@ -128,7 +143,12 @@ def _fit(cfg, dataset, run_dir: Path, stable: Path, resolved: dict, tracker, for
         "dataset": {"path": str(dataset.path), "name": dataset.path.name, "rows": len(dataset.transitions)},
     }
     trainer = Trainer(TrainData.from_processed(dataset), cfg.model, cfg.train, cfg.collect_env.gamma, meta)
-    if cfg.train.resume and (stable / "last.pt").exists() and not force:
+    shorter = None if force or (stable / "last.pt").exists() else shorter_run(cfg)
+    if cfg.train.resume and shorter is not None:
+        # No schedule depends on the epoch count, so E epochs and then more equal a fresh longer run.
+        trainer.resume(shorter)
+        print(f"train: resumed from {shorter} (the same run for {trainer.epoch} epochs)")
+    elif cfg.train.resume and (stable / "last.pt").exists() and not force:
         trainer.resume(stable / "last.pt")
         print(f"train: resumed from {stable / 'last.pt'} after epoch {trainer.epoch}")
     elif cfg.train.resume:

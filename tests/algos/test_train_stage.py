@@ -88,6 +88,23 @@ def test_interrupted_stage_resumes_to_the_uninterrupted_result(compose_cfg, tmp_
     assert all(torch.equal(got["policy"][k], reference["policy"][k]) for k in reference["policy"])
 
 
+def test_resume_with_more_epochs_continues_the_shorter_run(compose_cfg, tmp_path, capsys):
+    """train.epochs=4 train.resume=true after a 2-epoch run: the fresh 4-epoch result, the 2-epoch run kept."""
+    cfg = compose_cfg(*FAST, "train.epochs=4", "train.patience=0", stage="train")
+    write_processed_like(cfg)
+    reference = load_checkpoint(train.run(cfg, NullTracker())["checkpoint"])
+    train.checkpoint_dir(cfg).rename(tmp_path / "whole")
+    short = _changed(cfg, **{"train.epochs": 2})
+    train.run(short, NullTracker())
+    short_before = load_checkpoint(train.checkpoint_dir(short) / "last.pt")
+    resumed = train.run(_changed(cfg, **{"train.resume": True}), NullTracker())
+    assert "the same run for 2 epochs" in capsys.readouterr().out
+    got = load_checkpoint(resumed["checkpoint"])
+    assert resumed["epochs"] == 4 and got["epoch"] == reference["epoch"] == 4
+    assert all(torch.equal(got["policy"][k], reference["policy"][k]) for k in reference["policy"])
+    assert load_checkpoint(train.checkpoint_dir(short) / "last.pt")["epoch"] == short_before["epoch"] == 2
+
+
 def test_learned_agent_acts_on_a_batch_and_refuses_another_representation(compose_cfg):
     cfg = compose_cfg(*FAST, "model=bc", "train.epochs=15", "train.lr=0.001", stage="train")
     _, states = write_processed_like(cfg)
