@@ -50,6 +50,15 @@ class HumanConfig:
 
 
 @dataclass
+class PlanConfig:
+    """Lookahead of the ``NAME+plan`` agents (guidepipe.agents.lookahead)."""
+
+    horizon: int = 16  # simulated steps after each proposed move
+    rollouts: int = 4  # simulated continuations per move
+    tolerance: float = 0.0  # collision rate a move may exceed the safest move's by
+
+
+@dataclass
 class AgentConfig:
     """Which agents play in ``evaluate``: names from baseline, oracle, bc, afbc, or checkpoint paths."""
 
@@ -59,6 +68,7 @@ class AgentConfig:
     greedy: bool = True
     temperature: float = 1.0  # sampling from pi^(1/T): below 1 sharpens the policy (not used when greedy)
     loop_breaking: bool = False
+    plan: PlanConfig = field(default_factory=PlanConfig)
 
 
 @dataclass

@@ -23,6 +23,7 @@ from guidepipe.errors import ConfigError
 # guidepipe.representations.NAMES, written out: importing the package here would load numpy for --help
 REPRS = ("world", "egocentric", "pixel", "lidar")
 LEARNED_NAME = re.compile(r"bc|afbc-[1-9][0-9]*")  # guidepipe.stages.variants.with_model's names
+PLANNED_NAME = re.compile(rf"({LEARNED_NAME.pattern})\+plan")  # the same with lookahead
 DEVICE_RE = re.compile(r"auto|cpu|cuda(:\d+)?|mps")
 
 
@@ -134,6 +135,9 @@ RULES: tuple[Rule, ...] = (
     at_least("human.follow_steps", 0, integer=True),
     at_least("human.taut_margin", 0),
     above("agent.temperature", 0, "1 samples the policy as trained, lower sharpens it"),
+    at_least("agent.plan.horizon", 1, "simulated steps after each move", integer=True),
+    at_least("agent.plan.rollouts", 1, "simulated continuations per move", integer=True),
+    within("agent.plan.tolerance", 0, 1, "a collision rate", high_open=True),
     one_of("collect.source", ("scripted", "import"), "e.g. collect=import"),
     at_least("collect.games", 1, "the scripted source needs at least one game", integer=True, when=_scripted),
     at_least(
@@ -210,8 +214,17 @@ RULES: tuple[Rule, ...] = (
     ),
     Rule(
         "pipeline.evaluate_agents",
-        lambda v, _: all(name in ("baseline", "oracle") for name in v),
-        "a list of reference agents from baseline, oracle (learned agents come from pipeline.models)",
+        lambda v, _: all(name in ("baseline", "oracle") or PLANNED_NAME.fullmatch(str(name)) for name in v),
+        "a list of reference agents from baseline, oracle, and NAME+plan for learned agents with lookahead "
+        "(e.g. afbc-256+plan; the learned agents themselves come from pipeline.models)",
+        choice=True,
+    ),
+    Rule(
+        "pipeline.evaluate_agents",
+        lambda v, pipeline: all(
+            str(name)[: -len("+plan")] in pipeline.models for name in v if str(name).endswith("+plan")
+        ),
+        "a list whose NAME+plan agents are trained by the pipeline: NAME must be in pipeline.models",
         choice=True,
     ),
     Rule(

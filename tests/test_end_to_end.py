@@ -43,6 +43,21 @@ def test_guidepipe_all_runs_end_to_end_and_reuses_its_outputs(tmp_path):
     assert "reus" in out.lower() or "skip" in out.lower()
     assert "epoch   1/" not in second.stdout  # nothing retrained
 
+    planned = guidepipe(
+        "evaluate", "experiment=smoke", f"paths.root={tmp_path}", "collect.games=8", "evaluate.games=10",
+        "agent.agents=[bc,bc+plan,afbc-128+plan]", "agent.plan.horizon=4", "agent.plan.rollouts=2",
+    )  # fmt: skip
+    assert planned.returncode == 0, planned.stderr[-3000:]
+    latest = json.loads((tmp_path / "outputs" / "evaluate" / "latest.json").read_text())
+    rows = json.loads((Path(latest["run_dir"]) / "results.json").read_text())["rows"]
+    assert [r["agent"] for r in rows if r["suite"] == "1-obs"] == ["bc", "bc+plan", "afbc-128+plan"]
+    rate = {(r["agent"], r["suite"]): r["success_rate"] for r in rows}
+    for r in (r for r in rows if r["agent"] == "afbc-128+plan"):  # paired with bc+plan, not bc
+        assert r["diff_vs_bc"] == pytest.approx(
+            rate["afbc-128+plan", r["suite"]] - rate["bc+plan", r["suite"]]
+        )
+    assert all(r["games"] == 10 for r in rows)
+
 
 @pytest.mark.slow
 def test_representation_comparisons_add_up_on_the_same_data(tmp_path):

@@ -5,3 +5,9 @@ checkpoints: {}
 greedy: false  # sample from the policy: measured better than argmax on a validation seed (README)
 temperature: 0.5  # sample from pi^(1/T): 0.5 beat 1 (and argmax) on the validation seed (README)
 loop_breaking: false
+# agents named NAME+plan (bc+plan, afbc-256+plan): the learned agent with lookahead at inference, its
+# risky moves vetoed by simulated games (guidepipe/agents/lookahead.py; README "Lookahead")
+plan:
+  horizon: 16
+  rollouts: 4
+  tolerance: 0.0

@@ -25,7 +25,10 @@ def build_oracle(params: EnvParams, seed: int):
 def checkpoint_for(cfg: DictConfig, name: str) -> Path | None:
     """Checkpoint of a learned agent: explicit ``agent.checkpoints[name]`` or the one ``train`` made
     for this config (see guidepipe.stages.train.checkpoint_dir)."""
+    from guidepipe.agents.lookahead import split_name
+
     root = Path(cfg.paths.root)
+    name = split_name(name)[0]  # afbc-256+plan plays afbc-256's checkpoint
     if name in cfg.agent.checkpoints:
         path = Path(cfg.agent.checkpoints[name])
         path = path if path.is_absolute() else root / path
@@ -38,28 +41,31 @@ def checkpoint_for(cfg: DictConfig, name: str) -> Path | None:
 def build_agents(cfg: DictConfig, params: EnvParams) -> dict:
     """Agents by name, in the configured order. Learned agents without a checkpoint are skipped
     with a note naming the command that trains them, unless given explicitly."""
+    from guidepipe.agents.lookahead import split_name
+
     agents = {}
     for name in cfg.agent.agents:
+        base, planned = split_name(name)
         if name == "baseline":
             agents[name] = BaselineAgent()
         elif name == "oracle":
             agents[name] = build_oracle(params, seed=cfg.evaluate.seed)
-        elif name.split("-")[0] in LEARNED_PREFIXES or name in cfg.agent.checkpoints:
-            path = checkpoint_for(cfg, name)
+        elif base.split("-")[0] in LEARNED_PREFIXES or base in cfg.agent.checkpoints:
+            path = checkpoint_for(cfg, base)
             if path is None or not path.exists():
-                if name in cfg.agent.checkpoints:
+                if base in cfg.agent.checkpoints:
                     raise GuidepipeError(
-                        f"agent.checkpoints.{name} points to {path}, which does not exist; give the path "
+                        f"agent.checkpoints.{base} points to {path}, which does not exist; give the path "
                         "of a best.pt written by `guidepipe train` (outputs/checkpoints/*/best.pt)."
                     )
                 print(
                     f"note: no checkpoint for agent '{name}' on this dataset; skipped "
-                    f"(train it with: {_train_command(cfg, name)})."
+                    f"(train it with: {_train_command(cfg, base)})."
                 )
                 continue
             from guidepipe.agents.learned import LearnedAgent
 
-            agents[name] = LearnedAgent.from_checkpoint(
+            agent = LearnedAgent.from_checkpoint(
                 path,
                 params,
                 device=cfg.train.device,
@@ -68,10 +74,13 @@ def build_agents(cfg: DictConfig, params: EnvParams) -> dict:
                 loop_breaking=cfg.agent.loop_breaking,
                 seed=cfg.evaluate.seed,
             )
+            agent.name = base
+            agents[name] = _with_lookahead(agent, cfg, params) if planned else agent
         else:
             raise GuidepipeError(
                 f"agent.agents names '{name}', which is not an agent: use baseline, oracle, bc, "
-                "afbc-128, afbc-256, afbc-512, or a name given a path in agent.checkpoints."
+                "afbc-128, afbc-256, afbc-512, a name given a path in agent.checkpoints, or any of "
+                "these learned names with +plan (lookahead at inference, e.g. afbc-256+plan)."
             )
     if not agents:
         raise GuidepipeError(
@@ -80,6 +89,21 @@ def build_agents(cfg: DictConfig, params: EnvParams) -> dict:
             "or add baseline to agent.agents."
         )
     return agents
+
+
+def _with_lookahead(agent, cfg: DictConfig, params: EnvParams):
+    """The learned agent with lookahead; it plans with the human model it is evaluated against."""
+    from guidepipe.agents.lookahead import LookaheadAgent
+
+    if cfg.agent.greedy:
+        raise GuidepipeError(
+            f"agent '{agent.name}+plan' samples its moves, and agent.greedy=true asks for the argmax; set "
+            "agent.greedy=false (the default agent config) to evaluate agents with lookahead."
+        )
+    plan = cfg.agent.plan
+    return LookaheadAgent(
+        agent, params, int(plan.horizon), int(plan.rollouts), float(plan.tolerance), int(cfg.evaluate.seed)
+    )
 
 
 MODEL_CHOICE_KEYS = ("model=", "model.name=", "model.filter=", "model.critic_width=")

@@ -84,9 +84,14 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
     for k in cfg.evaluate.suites:
         suite = make_suite(params, int(k), int(cfg.evaluate.games), int(cfg.evaluate.seed))
         rollouts = {name: play(agent, suite) for name, agent in agents.items()}
-        reference, bc = rollouts.get("baseline"), rollouts.get("bc")
+        reference = rollouts.get("baseline")
         for name, rollout in rollouts.items():
-            paired_bc = bc if name.startswith("afbc") else None  # AFBC against BC, the same games
+            # AFBC against BC on the same games; with lookahead, against BC with lookahead
+            paired_bc = (
+                rollouts.get("bc+plan" if name.endswith("+plan") else "bc")
+                if name.startswith("afbc")
+                else None
+            )
             row = summarize(name, suite.name, rollout, reference if name != "baseline" else None, paired_bc)
             row["n_obstacles"] = int(k)
             rows.append(row)
@@ -139,6 +144,8 @@ def _cache_dir(cfg: DictConfig, agents: dict) -> Path:
         "temperature": cfg.agent.temperature,
         "loop_breaking": cfg.agent.loop_breaking,
     }
+    if any(str(name).endswith("+plan") for name in agents):
+        sections["agent"]["plan"] = OmegaConf.to_container(cfg.agent.plan)
     sections["results_version"] = RESULTS_VERSION  # results made before a new column are played again
     sections["checkpoints"] = {}
     for name in agents:
