@@ -49,7 +49,7 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
             rows = json.loads((out / "results.json").read_text())["rows"]  # the same rows as a reuse gives
         table = pd.DataFrame(rows)
         for row in rows:
-            prefix = f"{row['agent']}.{row['suite']}"
+            prefix = f"{row['agent'].replace('+', '_')}.{row['suite']}"  # MLflow names take no '+'
             tracker.log_metrics(
                 {
                     f"{prefix}.success_rate": row["success_rate"],
