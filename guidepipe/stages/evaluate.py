@@ -114,7 +114,7 @@ def _print_row(row: dict) -> None:
     steps = row["mean_steps_to_success"]  # NaN (or null from results.json) without a success
     steps = "-" if steps is None or steps != steps else f"{steps:.0f}"
     print(
-        f"{row['agent']:>10} {row['suite']:>6}: success {format_rate(row)}  collision "
+        f"{row['agent']:>13} {row['suite']:>6}: success {format_rate(row)}  collision "
         f"{100 * row['human_collision_rate']:.1f}%{_causes(row)}  timeout {100 * row['timeout_rate']:.1f}%  "
         f"loops {100 * row['loop_rate']:.1f}%  steps {steps}{_vs_bc(row)}"
     )
