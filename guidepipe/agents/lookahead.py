@@ -78,7 +78,7 @@ class LookaheadAgent:
         self.agent, self.params = agent, human_params
         self.horizon, self.rollouts, self.tolerance, self.seed = horizon, rollouts, tolerance, seed
         self.name, self.source = agent.name + SUFFIX, agent.source
-        self.vetoed = 0  # moves replaced by a safer one, over the suite (printed by evaluate)
+        self.vetoed = 0  # moves replaced by a safer one over the suite (for inspection; not in the results)
 
     def reset(self, state: State) -> None:
         self.agent.reset(state)
