@@ -56,6 +56,11 @@ def test_guidepipe_all_runs_end_to_end_and_reuses_its_outputs(tmp_path):
         assert r["diff_vs_bc"] == pytest.approx(
             rate["afbc-128+plan", r["suite"]] - rate["bc+plan", r["suite"]]
         )
+    for r in (r for r in rows if r["agent"] == "bc+plan"):  # paired with the same policy without lookahead
+        assert r["diff_vs_plain"] == pytest.approx(rate["bc+plan", r["suite"]] - rate["bc", r["suite"]])
+    assert all(
+        r.get("diff_vs_plain") is None for r in rows if r["agent"] != "bc+plan"
+    )  # afbc-128 did not play
     assert all(r["games"] == 10 for r in rows)
 
 

@@ -21,10 +21,16 @@ def loop_flags(rollout: Rollout) -> np.ndarray:
 
 
 def summarize(
-    agent: str, suite: str, rollout: Rollout, reference: Rollout | None, bc: Rollout | None = None
+    agent: str,
+    suite: str,
+    rollout: Rollout,
+    reference: Rollout | None,
+    bc: Rollout | None = None,
+    plain: Rollout | None = None,
 ) -> dict:
     """One results row: rates with 95% Wilson intervals, game count, paired difference to ``reference``
-    (the baseline) and, for an AFBC agent, to ``bc`` (does the filter beat plain imitation?)."""
+    (the baseline), for an AFBC agent to ``bc`` (does the filter beat plain imitation?) and, for an
+    agent with lookahead, to ``plain``, the same policy without it (what does the lookahead add?)."""
     n = int(rollout.success.size)
     wins = int(rollout.success.sum())
     low, high = wilson_interval(wins, n)
@@ -55,6 +61,9 @@ def summarize(
     if bc is not None:
         delta, d_low, d_high = paired_difference(rollout.success, bc.success)
         row.update({"diff_vs_bc": delta, "diff_vs_bc_ci_low": d_low, "diff_vs_bc_ci_high": d_high})
+    if plain is not None:
+        delta, d_low, d_high = paired_difference(rollout.success, plain.success)
+        row.update({"diff_vs_plain": delta, "diff_vs_plain_ci_low": d_low, "diff_vs_plain_ci_high": d_high})
     return row
 
 

@@ -70,6 +70,7 @@ def full_table(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
         "bumps/game",
         "vs baseline (pp) [95% CI]",
         "AFBC vs BC (pp) [95% CI]",
+        "lookahead vs none (pp) [95% CI]",
     ]
     body = []
     for r in rows:
@@ -87,6 +88,7 @@ def full_table(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
                 f"{r['robot_bumps_per_game']:.2f}",
                 _paired(r, "diff_vs_baseline", "diff_ci_low", "diff_ci_high"),
                 _paired(r, "diff_vs_bc", "diff_vs_bc_ci_low", "diff_vs_bc_ci_high"),
+                _paired(r, "diff_vs_plain", "diff_vs_plain_ci_low", "diff_vs_plain_ci_high"),
             ]
         )
     return header, body

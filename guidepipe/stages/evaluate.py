@@ -10,6 +10,7 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
+from guidepipe.agents.lookahead import split_name
 from guidepipe.config import env_params
 from guidepipe.data.atomic import atomic_dir
 from guidepipe.data.keys import digest
@@ -63,7 +64,7 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
                     f"{prefix}.loop_rate": row["loop_rate"],
                     **{
                         f"{prefix}.{key}": row[key]
-                        for key in ("diff_vs_baseline", "diff_vs_bc")
+                        for key in ("diff_vs_baseline", "diff_vs_bc", "diff_vs_plain")
                         if not is_missing(row.get(key))
                     },
                 }
@@ -92,7 +93,11 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
                 if name.startswith("afbc")
                 else None
             )
-            row = summarize(name, suite.name, rollout, reference if name != "baseline" else None, paired_bc)
+            base, planned = split_name(name)
+            plain = rollouts.get(base) if planned else None  # the same policy without lookahead, if it played
+            row = summarize(
+                name, suite.name, rollout, reference if name != "baseline" else None, paired_bc, plain
+            )
             row["n_obstacles"] = int(k)
             rows.append(row)
             examples[(name, suite.name)] = (suite, rollout, loop_flags(rollout))
@@ -116,18 +121,17 @@ def _print_row(row: dict) -> None:
     print(
         f"{row['agent']:>13} {row['suite']:>6}: success {format_rate(row)}  collision "
         f"{100 * row['human_collision_rate']:.1f}%{_causes(row)}  timeout {100 * row['timeout_rate']:.1f}%  "
-        f"loops {100 * row['loop_rate']:.1f}%  steps {steps}{_vs_bc(row)}"
+        f"loops {100 * row['loop_rate']:.1f}%  steps {steps}{_vs(row, 'bc')}{_vs(row, 'plain')}"
     )
 
 
-def _vs_bc(row: dict) -> str:
-    """'  vs bc +1.0 [-2.1, +4.0]': an AFBC agent's paired difference to BC, when BC played too."""
-    if is_missing(row.get("diff_vs_bc")):
+def _vs(row: dict, other: str) -> str:
+    """'  vs bc +1.0 [-2.1, +4.0]': an AFBC agent's paired difference to BC, or (``plain``) an agent
+    with lookahead's to the same policy without it, when that agent played too."""
+    key = f"diff_vs_{other}"
+    if is_missing(row.get(key)):
         return ""
-    return (
-        f"  vs bc {100 * row['diff_vs_bc']:+.1f} [{100 * row['diff_vs_bc_ci_low']:+.1f}, "
-        f"{100 * row['diff_vs_bc_ci_high']:+.1f}]"
-    )
+    return f"  vs {other} {100 * row[key]:+.1f} [{100 * row[f'{key}_ci_low']:+.1f}, {100 * row[f'{key}_ci_high']:+.1f}]"
 
 
 RESULTS_VERSION = 3  # 2: collision causes (collision_random_step_rate, ...); 3: AFBC paired with BC
@@ -145,7 +149,8 @@ def _cache_dir(cfg: DictConfig, agents: dict) -> Path:
         "loop_breaking": cfg.agent.loop_breaking,
     }
     if any(str(name).endswith("+plan") for name in agents):
-        sections["agent"]["plan"] = OmegaConf.to_container(cfg.agent.plan)
+        # results 2: rows with lookahead carry diff_vs_plain
+        sections["agent"]["plan"] = OmegaConf.to_container(cfg.agent.plan) | {"results": 2}
     sections["results_version"] = RESULTS_VERSION  # results made before a new column are played again
     sections["checkpoints"] = {}
     for name in agents:

@@ -76,3 +76,13 @@ def test_an_afbc_row_carries_its_paired_difference_to_bc():
     assert row["diff_vs_bc_ci_low"] <= row["diff_vs_bc"] <= row["diff_vs_bc_ci_high"]
     assert summarize("afbc-256", suite.name, stay, None, bc=stay)["diff_vs_bc"] == 0
     assert "diff_vs_bc" not in summarize("bc", suite.name, stay, baseline)
+
+
+def test_a_lookahead_row_carries_its_paired_difference_to_the_plain_policy():
+    suite = make_suite(EnvParams(), 1, 40, seed=11)
+    baseline, stay = play(BaselineAgent(), suite), play(StayAgent(), suite)
+    row = summarize("bc+plan", suite.name, baseline, None, plain=stay)
+    expected = baseline.success.mean() - stay.success.mean()
+    assert row["diff_vs_plain"] == pytest.approx(expected) and expected > 0
+    assert row["diff_vs_plain_ci_low"] <= row["diff_vs_plain"] <= row["diff_vs_plain_ci_high"]
+    assert "diff_vs_plain" not in summarize("bc", suite.name, stay, baseline)
