@@ -19,11 +19,12 @@ from typing import Any
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from guidepipe.errors import ConfigError
+from guidepipe.stages.variants import split_name
 
 # guidepipe.representations.NAMES, written out: importing the package here would load numpy for --help
 REPRS = ("world", "egocentric", "pixel", "lidar")
 LEARNED_NAME = re.compile(r"bc|afbc-[1-9][0-9]*")  # guidepipe.stages.variants.with_model's names
-PLANNED_NAME = re.compile(rf"({LEARNED_NAME.pattern})\+plan")  # the same with lookahead
+PLANNED_NAME = re.compile(rf"({LEARNED_NAME.pattern})\+plan")  # with lookahead (variants.PLAN_SUFFIX)
 DEVICE_RE = re.compile(r"auto|cpu|cuda(:\d+)?|mps")
 
 
@@ -221,9 +222,7 @@ RULES: tuple[Rule, ...] = (
     ),
     Rule(
         "pipeline.evaluate_agents",
-        lambda v, pipeline: all(
-            str(name)[: -len("+plan")] in pipeline.models for name in v if str(name).endswith("+plan")
-        ),
+        lambda v, pipeline: all(base in pipeline.models for base, planned in map(split_name, v) if planned),
         "a list whose NAME+plan agents are trained by the pipeline: NAME must be in pipeline.models",
         choice=True,
     ),

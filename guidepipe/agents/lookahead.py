@@ -28,13 +28,10 @@ from guidepipe.agents.learned import LearnedAgent, _sample, sharpen
 from guidepipe.env.core import step
 from guidepipe.env.params import N_ACTIONS, EnvParams, State
 from guidepipe.errors import GuidepipeError
+from guidepipe.stages.variants import PLAN_SUFFIX as SUFFIX
+from guidepipe.stages.variants import split_name
 
-SUFFIX = "+plan"
-
-
-def split_name(name: str) -> tuple[str, bool]:
-    """``afbc-256+plan`` -> (``afbc-256``, True); names without the suffix are returned unchanged."""
-    return (name[: -len(SUFFIX)], True) if name.endswith(SUFFIX) else (name, False)
+__all__ = ["LookaheadAgent", "SharedDraws", "split_name", "take"]
 
 
 def take(state: State, rows: np.ndarray) -> State:

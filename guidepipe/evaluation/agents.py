@@ -25,7 +25,7 @@ def build_oracle(params: EnvParams, seed: int):
 def checkpoint_for(cfg: DictConfig, name: str) -> Path | None:
     """Checkpoint of a learned agent: explicit ``agent.checkpoints[name]`` or the one ``train`` made
     for this config (see guidepipe.stages.train.checkpoint_dir)."""
-    from guidepipe.agents.lookahead import split_name
+    from guidepipe.stages.variants import split_name
 
     root = Path(cfg.paths.root)
     name = split_name(name)[0]  # afbc-256+plan plays afbc-256's checkpoint
@@ -41,7 +41,7 @@ def checkpoint_for(cfg: DictConfig, name: str) -> Path | None:
 def build_agents(cfg: DictConfig, params: EnvParams) -> dict:
     """Agents by name, in the configured order. Learned agents without a checkpoint are skipped
     with a note naming the command that trains them, unless given explicitly."""
-    from guidepipe.agents.lookahead import split_name
+    from guidepipe.stages.variants import split_name
 
     agents = {}
     for name in cfg.agent.agents:

@@ -10,7 +10,6 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from guidepipe.agents.lookahead import split_name
 from guidepipe.config import env_params
 from guidepipe.data.atomic import atomic_dir
 from guidepipe.data.keys import digest
@@ -19,6 +18,7 @@ from guidepipe.evaluation.agents import build_agents, checkpoint_for
 from guidepipe.evaluation.metrics import format_rate, is_missing, loop_flags, summarize
 from guidepipe.evaluation.rollout import make_suite, play
 from guidepipe.files import atomic_write_text, run_dir
+from guidepipe.stages.variants import PLAN_SUFFIX, split_name
 
 
 def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
@@ -87,14 +87,13 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
         rollouts = {name: play(agent, suite) for name, agent in agents.items()}
         reference = rollouts.get("baseline")
         for name, rollout in rollouts.items():
-            # AFBC against BC on the same games; with lookahead, against BC with lookahead
-            paired_bc = (
-                rollouts.get("bc+plan" if name.endswith("+plan") else "bc")
-                if name.startswith("afbc")
-                else None
-            )
             base, planned = split_name(name)
-            plain = rollouts.get(base) if planned else None  # the same policy without lookahead, if it played
+            # AFBC against BC on the same games (with lookahead, against BC with lookahead), and an
+            # agent with lookahead against the same policy without it, when those played
+            paired_bc = (
+                rollouts.get("bc" + PLAN_SUFFIX if planned else "bc") if base.startswith("afbc") else None
+            )
+            plain = rollouts.get(base) if planned else None
             row = summarize(
                 name, suite.name, rollout, reference if name != "baseline" else None, paired_bc, plain
             )
@@ -148,7 +147,7 @@ def _cache_dir(cfg: DictConfig, agents: dict) -> Path:
         "temperature": cfg.agent.temperature,
         "loop_breaking": cfg.agent.loop_breaking,
     }
-    if any(str(name).endswith("+plan") for name in agents):
+    if any(split_name(name)[1] for name in agents):
         # results 2: rows with lookahead carry diff_vs_plain
         sections["agent"]["plan"] = OmegaConf.to_container(cfg.agent.plan) | {"results": 2}
     sections["results_version"] = RESULTS_VERSION  # results made before a new column are played again

@@ -7,6 +7,14 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from guidepipe.errors import GuidepipeError
 
+PLAN_SUFFIX = "+plan"  # NAME+plan: the learned agent NAME with lookahead (guidepipe.agents.lookahead)
+
+
+def split_name(name: str) -> tuple[str, bool]:
+    """``afbc-256+plan`` -> (``afbc-256``, True); names without the suffix are returned unchanged."""
+    name = str(name)
+    return (name[: -len(PLAN_SUFFIX)], True) if name.endswith(PLAN_SUFFIX) else (name, False)
+
 
 def agent_name(cfg: DictConfig) -> str:
     """The name of the agent a config trains: ``bc`` or ``afbc-<critic width>``."""
