@@ -299,12 +299,16 @@ def carrot(
     # Past the path's end (inside the goal region) aim at the goal centre.
     ended = np.concatenate([np.zeros((n, 1), bool), np.all(path[:, 1:] == path[:, :-1], axis=2)], axis=1)
     path = np.where(ended[..., None], goal[:, None, :], path)
-    flat_h = np.repeat(human, m, axis=0)
-    flat_p = path.reshape(-1, 2)
-    seen = visible(flat_h, flat_p, np.repeat(obstacles, m, axis=0), np.repeat(mask, m, axis=0), los_width)
-    seen = np.cumprod(seen.reshape(n, m), axis=1).astype(bool)
-    seen[:, 0] = True
     far = np.linalg.norm(path - human[:, None, :], axis=2) >= reach[:, None]
+    # Only the nodes up to the first far one decide the carrot: the line of sight of the later ones
+    # is not tested (they count as seen, which leaves k below unchanged), half the segment tests.
+    first_raw = np.where(far.any(axis=1), np.argmax(far, axis=1), m - 1)
+    tested = np.arange(m)[None, :] <= first_raw[:, None]
+    game, node = np.nonzero(tested)
+    seen = np.ones((n, m), dtype=bool)
+    seen[game, node] = visible(human[game], path[game, node], obstacles[game], mask[game], los_width)
+    seen = np.cumprod(seen, axis=1).astype(bool)
+    seen[:, 0] = True
     first_far = np.where(np.any(far & seen, axis=1), np.argmax(far & seen, axis=1), m)
     last_seen = m - 1 - np.argmax(seen[:, ::-1], axis=1)
     k = np.minimum(first_far, last_seen)

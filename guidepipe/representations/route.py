@@ -30,7 +30,7 @@ MAP_CACHE = 1024  # single-map fields kept (about 1 MB each on the paper's 400 x
 BATCH_CACHE = 4  # combined fields of recent batches (one per evaluation suite)
 
 _maps: OrderedDict[bytes, planning.FieldBatch] = OrderedDict()
-_batches: OrderedDict[bytes, tuple[planning.FieldBatch, np.ndarray]] = OrderedDict()
+_batches: OrderedDict[bytes, tuple[planning.FieldBatch, dict[bytes, int]]] = OrderedDict()
 
 
 def _lru_put(cache: OrderedDict, key: bytes, value, limit: int) -> None:
@@ -65,29 +65,43 @@ def _plan(params: EnvParams, goal: np.ndarray, rects: np.ndarray) -> planning.Fi
 def fields_for(params: EnvParams, state: State) -> planning.FieldBatch:
     """One field per game of ``state`` (games on the same map share theirs)."""
     unique, inverse = _map_keys(params, state)
-    batch_key = repr(params).encode() + unique.tobytes()
-    if batch_key in _batches:
-        _batches.move_to_end(batch_key)
-        combined, _ = _batches[batch_key]
-    else:
+    where = _cached(repr(params).encode(), unique)
+    if where is None:
         k = (unique.shape[1] - 2) // 5  # goal (2), then K rectangles (4K), then K mask flags
         parts = []
         for row in unique:
             rects = row[2 : 2 + 4 * k].reshape(k, 4)[row[2 + 4 * k :] > 0.5]
             parts.append(_plan(params, row[:2], rects))
         combined = _concatenate(parts)
-        _lru_put(_batches, batch_key, (combined, unique), BATCH_CACHE)
+        index = {row.tobytes(): i for i, row in enumerate(unique)}
+        _lru_put(_batches, repr(params).encode() + unique.tobytes(), (combined, index), BATCH_CACHE)
+        where = combined, np.arange(len(unique))
+    combined, rows = where
+    game = rows[inverse]
     return planning.FieldBatch(
-        x0=combined.x0[inverse],
-        y0=combined.y0[inverse],
-        nx=combined.nx[inverse],
-        ny=combined.ny[inverse],
-        offset=combined.offset[inverse],
+        x0=combined.x0[game],
+        y0=combined.y0[game],
+        nx=combined.nx[game],
+        ny=combined.ny[game],
+        offset=combined.offset[game],
         dist=combined.dist,
         next=combined.next,
         points=combined.points,
         spacing=combined.spacing,
     )
+
+
+def _cached(params_key: bytes, unique: np.ndarray) -> tuple[planning.FieldBatch, np.ndarray] | None:
+    """A cached batch holding every map of ``unique``, and where they are in it: a suite's batch
+    also serves any subset of its games (the lookahead simulates ever-changing subsets)."""
+    for key, (combined, index) in reversed(_batches.items()):
+        if not key.startswith(params_key):
+            continue
+        rows = [index.get(row.tobytes()) for row in unique]
+        if None not in rows:
+            _batches.move_to_end(key)
+            return combined, np.array(rows, dtype=np.int64)
+    return None
 
 
 def _concatenate(parts: list[planning.FieldBatch]) -> planning.FieldBatch:

@@ -90,3 +90,35 @@ def test_carrot_is_in_line_of_sight_along_the_path():
         # One path step past the carrot distance: at most an 8-unit pull run, or the goal centre.
         assert np.all(np.linalg.norm(c - human, axis=1) <= params.leash + 8.0 + 8.0 + params.goal_radius)
         human = f.points[f.next[f.node(human)]]
+
+
+def _carrot_testing_every_node(params, fields, human, goal, obstacles, mask, ahead, los_width):
+    """The carrot's definition spelt out: the line of sight of every path node tested."""
+    n = human.shape[0]
+    reach = params.leash + np.broadcast_to(np.asarray(ahead, dtype=float), (n,))
+    path = fields.path(human, int(np.ceil(1.5 * reach.max() / params.step_size)) + 2)
+    m = path.shape[1]
+    ended = np.concatenate([np.zeros((n, 1), bool), np.all(path[:, 1:] == path[:, :-1], axis=2)], axis=1)
+    path = np.where(ended[..., None], goal[:, None, :], path)
+    rep = np.repeat
+    seen = planning.visible(
+        rep(human, m, 0), path.reshape(-1, 2), rep(obstacles, m, 0), rep(mask, m, 0), los_width
+    )
+    seen = np.cumprod(seen.reshape(n, m), axis=1).astype(bool)
+    seen[:, 0] = True
+    far = np.linalg.norm(path - human[:, None, :], axis=2) >= reach[:, None]
+    first_far = np.where(np.any(far & seen, axis=1), np.argmax(far & seen, axis=1), m)
+    last_seen = m - 1 - np.argmax(seen[:, ::-1], axis=1)
+    return path[np.arange(n), np.minimum(first_far, last_seen)]
+
+
+@pytest.mark.parametrize("n_obstacles", [1, 6])
+def test_carrot_tests_only_the_nodes_it_needs_and_finds_the_same_point(n_obstacles):
+    params = EnvParams(goal_radius=12.5, n_obstacles=n_obstacles)
+    maps = sample_maps(params, 40, seed=7)
+    f = planning.plan_batch(params, maps.start, maps.goal, maps.obstacles, maps.obstacle_mask, 8.0)
+    rng = np.random.default_rng(0)
+    human = rng.uniform([0.0, 0.0], [params.width, params.height], (40, 2))  # anywhere, also blocked
+    for ahead, width in ((8.0, params.radius), (rng.uniform(0.0, 30.0, 40), 0.0)):
+        args = (params, f, human, maps.goal, maps.obstacles, maps.obstacle_mask, ahead, width)
+        np.testing.assert_array_equal(planning.carrot(*args), _carrot_testing_every_node(*args))
