@@ -55,7 +55,10 @@ class PlanConfig:
 
     horizon: int = 16  # simulated steps after each proposed move
     rollouts: int = 4  # simulated continuations per move
-    tolerance: float = 0.0  # collision rate a move may exceed the safest move's by
+    tolerance: float = 0.0  # collision rate above which a proposal is replaced (veto: by the safest moves')
+    search: str = "progress"  # replace it by route progress (progress) or by collision rate alone (veto)
+    hold: int = 5  # progress: each axis move also tried held this many steps (0 or 1: not tried)
+    margin: float = 5.0  # progress: moves within this many route units of the best may be played
 
 
 @dataclass

@@ -139,6 +139,13 @@ RULES: tuple[Rule, ...] = (
     at_least("agent.plan.horizon", 1, "simulated steps after each move", integer=True),
     at_least("agent.plan.rollouts", 1, "simulated continuations per move", integer=True),
     within("agent.plan.tolerance", 0, 1, "a collision rate", high_open=True),
+    one_of(
+        "agent.plan.search",
+        ("progress", "veto"),
+        "progress ranks moves by route progress, veto by safety alone",
+    ),
+    at_least("agent.plan.hold", 0, "steps an axis move is held in the simulated games", integer=True),
+    at_least("agent.plan.margin", 0, "route units"),
     one_of("collect.source", ("scripted", "import"), "e.g. collect=import"),
     at_least("collect.games", 1, "the scripted source needs at least one game", integer=True, when=_scripted),
     at_least(

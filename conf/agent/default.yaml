@@ -11,3 +11,6 @@ plan:
   horizon: 16
   rollouts: 4
   tolerance: 0.0
+  search: progress  # a risky move is replaced by the one whose simulated games make the most route progress (veto: the safest)
+  hold: 5           # each axis move is also simulated held for 5 steps (how the human is walked round a corner)
+  margin: 5.0       # route units: moves this close to the best are sampled by the policy

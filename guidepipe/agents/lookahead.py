@@ -14,6 +14,15 @@ the same human draws) and the policy is sampled again among the moves whose coll
 follows the policy restricted to the safe moves, while the four other moves are simulated only when
 the proposal looks unsafe.
 
+With ``search="progress"`` (the default) the risky proposal's replacement is chosen by what the
+simulated games achieve, not only by how safe they are: each candidate's score is the human's progress
+along the route (the route hint's distance field) over the horizon, all of it when the goal is
+reached, ``COLLISION_COST`` when the human collides. Besides every move followed by the policy, each
+axis move is also tried held for ``hold`` steps before the policy takes over: where the policy keeps
+dragging the human into an obstacle's corner, every continuation by the policy fails, and a held move
+is what walks the human around it. Moves scoring within ``margin`` of the best are sampled by the
+policy. ``search="veto"`` keeps only the collision rates (the first version; README compares them).
+
 What it assumes: the robot knows the rules (leash, moves, obstacles: it sees everything) and a
 model of the human, ``human_params`` (evaluate passes the env's own; README measures a mismatch).
 """
@@ -25,13 +34,23 @@ from dataclasses import fields
 import numpy as np
 
 from guidepipe.agents.learned import LearnedAgent, _sample, sharpen
+from guidepipe.config import PlanConfig
 from guidepipe.env.core import step
-from guidepipe.env.params import N_ACTIONS, EnvParams, State
+from guidepipe.env.params import N_ACTIONS, STAY, EnvParams, State
 from guidepipe.errors import GuidepipeError
+from guidepipe.representations import route
 from guidepipe.stages.variants import PLAN_SUFFIX as SUFFIX
 from guidepipe.stages.variants import split_name
 
-__all__ = ["LookaheadAgent", "SharedDraws", "split_name", "take"]
+__all__ = ["COLLISION_COST", "SEARCHES", "LookaheadAgent", "SharedDraws", "split_name", "take"]
+
+SEARCHES = ("progress", "veto")
+# Route units a simulated collision scores: far below the progress a horizon can make (a few dozen
+# units either way), so a safer move nearly always wins and progress mostly ranks equally safe ones.
+COLLISION_COST = 200.0
+# Route units lost when a continuation ends where the route field has no distance (a rare lattice
+# point cut off from the goal): counted as a setback of about a leash.
+SETBACK = 50.0
 
 
 def take(state: State, rows: np.ndarray) -> State:
@@ -66,7 +85,12 @@ class LookaheadAgent:
         rollouts: int,
         tolerance: float,
         seed: int,
+        search: str = PlanConfig.search,
+        hold: int = PlanConfig.hold,
+        margin: float = PlanConfig.margin,
     ) -> None:
+        if search not in SEARCHES:
+            raise GuidepipeError(f"agent.plan.search={search!r} is not one of {', '.join(SEARCHES)}.")
         if agent.past.history:
             raise GuidepipeError(
                 f"agent '{agent.name}{SUFFIX}': lookahead needs a policy without repr.history (its simulated "
@@ -74,6 +98,7 @@ class LookaheadAgent:
             )
         self.agent, self.params = agent, human_params
         self.horizon, self.rollouts, self.tolerance, self.seed = horizon, rollouts, tolerance, seed
+        self.search, self.hold, self.margin = search, hold, margin
         self.name, self.source = agent.name + SUFFIX, agent.source
         self.vetoed = 0  # moves replaced by a safer one over the suite (for inspection; not in the results)
 
@@ -85,9 +110,13 @@ class LookaheadAgent:
     def _policy(self, state: State) -> np.ndarray:
         return sharpen(self.agent.probabilities(state), self.agent.temperature)
 
-    def collision_rates(self, state: State, moves: np.ndarray) -> np.ndarray:
-        """(G, C) share of ``rollouts`` simulated continuations in which the human collides, for
-        the C candidate first moves ``moves`` (G, C) of each game of ``state``; common draws across C."""
+    def simulate(
+        self, state: State, moves: np.ndarray, hold: int = 1, progress: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """((G, C) collision rate, (G, C) mean route progress, zeros unless ``progress``) of
+        ``rollouts`` simulated continuations of the C candidate first moves ``moves`` (G, C) of each
+        game of ``state``, each move played ``hold`` steps before the policy takes over; the same
+        draws for every candidate, so the candidates differ by the move, not by luck."""
         games, candidates = moves.shape
         m = self.rollouts
         rows = np.tile(np.repeat(np.arange(games), m), candidates)  # candidate-major
@@ -95,13 +124,45 @@ class LookaheadAgent:
         draws = SharedDraws(self.rng, candidates)
         first = np.repeat(moves.T, m, axis=1).reshape(-1)
         collided = np.zeros(len(rows), dtype=bool)
+        reached = np.zeros(len(rows), dtype=bool)
+        fields = route.fields_for(self.params, sim) if progress else None
+        start = fields.distance(sim.human) if fields is not None else None
         for t in range(self.horizon):
             if sim.done.all():
                 break
-            robot = first if t == 0 else _sample(self._policy(sim), draws)
+            robot = first if t < hold else _sample(self._policy(sim), draws)
             sim, _, _, _, info = step(self.params, sim, robot, draws)
             collided |= info["human_collision"]
-        return collided.reshape(candidates, games, m).mean(axis=2).T
+            reached |= info["success"]
+        score = np.zeros(len(rows))
+        if fields is not None:
+            end = fields.distance(sim.human)
+            end = np.where(np.isfinite(end), end, start + SETBACK)
+            known = np.isfinite(start)
+            score = np.where(reached, np.where(known, start, 0.0), np.where(known, start - end, 0.0))
+            score = np.where(collided, -COLLISION_COST, score)
+
+        def per_candidate(v: np.ndarray) -> np.ndarray:
+            return v.reshape(candidates, games, m).mean(axis=2).T
+
+        return per_candidate(collided.astype(float)), per_candidate(score)
+
+    def collision_rates(self, state: State, moves: np.ndarray) -> np.ndarray:
+        """(G, C) share of ``rollouts`` simulated continuations in which the human collides, for
+        the C candidate first moves ``moves`` (G, C) of each game of ``state``; common draws across C."""
+        return self.simulate(state, moves)[0]
+
+    def allowed(self, state: State) -> np.ndarray:
+        """(G, 5) the moves the replacement of a risky proposal may be sampled from."""
+        every = np.broadcast_to(np.arange(N_ACTIONS), (state.batch_size, N_ACTIONS))
+        if self.search == "veto":
+            rates = self.simulate(state, every)[0]
+            return rates <= rates.min(axis=1, keepdims=True) + self.tolerance + 1e-9
+        score = self.simulate(state, every, progress=True)[1]
+        if self.hold > 1:  # each axis move also held (STAY held is STAY followed by the policy's moves)
+            held = self.simulate(state, every[:, :STAY], self.hold, progress=True)[1]
+            score = np.concatenate([np.maximum(score[:, :STAY], held), score[:, STAY:]], axis=1)
+        return score >= score.max(axis=1, keepdims=True) - self.margin - 1e-9
 
     def act(self, state: State) -> np.ndarray:
         probs = self._policy(state)
@@ -115,12 +176,10 @@ class LookaheadAgent:
         if not risky.any():
             return moves
         rows = live[risky]
-        every = np.broadcast_to(np.arange(N_ACTIONS), (len(rows), N_ACTIONS))
-        rates = self.collision_rates(take(state, rows), every)
-        safe = rates <= rates.min(axis=1, keepdims=True) + self.tolerance + 1e-9
+        safe = self.allowed(take(state, rows))
         restricted = probs[rows] * safe
         total = restricted.sum(axis=1, keepdims=True)
-        # the policy gives the safe moves no weight at all: take the safest it likes most
+        # the policy gives the allowed moves no weight at all: any of them, uniformly
         restricted = np.where(
             total > 0, restricted / np.maximum(total, 1e-300), safe / safe.sum(1, keepdims=True)
         )

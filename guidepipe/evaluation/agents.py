@@ -102,7 +102,15 @@ def _with_lookahead(agent, cfg: DictConfig, params: EnvParams):
         )
     plan = cfg.agent.plan
     return LookaheadAgent(
-        agent, params, int(plan.horizon), int(plan.rollouts), float(plan.tolerance), int(cfg.evaluate.seed)
+        agent,
+        params,
+        int(plan.horizon),
+        int(plan.rollouts),
+        float(plan.tolerance),
+        int(cfg.evaluate.seed),
+        search=str(plan.search),
+        hold=int(plan.hold),
+        margin=float(plan.margin),
     )
 
 

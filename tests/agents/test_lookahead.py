@@ -1,9 +1,10 @@
 """Lookahead at inference: shared draws, simulated collision rates, and the veto on a hand-made map.
 
-The map: the human at (100, 150) with an obstacle just to its right (x 106-120, y 140-152, below
+The veto map: the human at (100, 150) with an obstacle just to its right (x 106-120, y 140-152, below
 the leash line), the robot down-right at 48.5 (leash 50, taut from 49.5). A robot move RIGHT or
 DOWN makes the leash taut, so at the next step the human steps RIGHT into the obstacle; LEFT, UP
-or STAY keeps it slack and the human (no random moves here) stands still.
+or STAY keeps it slack and the human (no random moves here) stands still. The progress search is
+checked on an open map, where only a held move tightens the leash of a policy that stays put.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import pytest
 import torch
 
 from guidepipe.agents.learned import LearnedAgent
-from guidepipe.agents.lookahead import LookaheadAgent, SharedDraws, split_name
+from guidepipe.agents.lookahead import COLLISION_COST, LookaheadAgent, SharedDraws, split_name
 from guidepipe.config import ReprConfig
 from guidepipe.env.core import reset
 from guidepipe.env.params import DOWN, LEFT, RIGHT, STAY, UP, EnvParams, HumanParams
@@ -32,6 +33,15 @@ class PrefersRight(torch.nn.Module):
         return logits
 
 
+class PrefersStay(torch.nn.Module):
+    """A policy that stays put (probability ~0.96) whatever it sees."""
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        logits = torch.zeros(len(obs), 5)
+        logits[:, STAY] = 5.0
+        return logits
+
+
 def _state(games: int = 1):
     start = np.tile([[100.0, 150.0]], (games, 1))
     goal = np.tile([[350.0, 250.0]], (games, 1))
@@ -41,10 +51,19 @@ def _state(games: int = 1):
     return state
 
 
-def _agent(horizon: int, seed: int = 0) -> LookaheadAgent:
+def _agent(horizon: int, seed: int = 0, search: str = "veto", policy=None, hold: int = 0) -> LookaheadAgent:
     rep = build(ReprConfig(name="world"), PARAMS)
-    learned = LearnedAgent(PrefersRight(), rep, greedy=False, seed=seed)
-    return LookaheadAgent(learned, PARAMS, horizon=horizon, rollouts=3, tolerance=0.0, seed=seed)
+    learned = LearnedAgent(policy or PrefersRight(), rep, greedy=False, seed=seed)
+    return LookaheadAgent(learned, PARAMS, horizon, 3, 0.0, seed, search=search, hold=hold, margin=5.0)
+
+
+def _open_state():
+    """Human at (100, 150), the goal straight right, the robot 40 to its right: the leash slack."""
+    state = reset(
+        np.array([[100.0, 150.0]]), np.array([[300.0, 150.0]]), np.zeros((1, 1, 4)), np.zeros((1, 1), bool)
+    )
+    state.robot[:] = [140.0, 150.0]
+    return state
 
 
 def test_shared_draws_repeat_across_the_candidates():
@@ -92,3 +111,37 @@ def test_names_and_refusals():
     rep = build(ReprConfig(name="world", history=2), PARAMS)
     with pytest.raises(GuidepipeError, match="repr.history=0"):
         LookaheadAgent(LearnedAgent(PrefersRight(), rep), PARAMS, 4, 2, 0.0, 0)
+
+
+@pytest.mark.parametrize("search", ["veto", "progress"])
+def test_both_searches_veto_the_pull_into_the_obstacle(search):
+    agent = _agent(horizon=2, search=search, hold=5)
+    agent.reset(_state(100))
+    assert not np.isin(agent.act(_state(100)), [RIGHT, DOWN]).any()
+
+
+def test_progress_scores_a_collision_below_standing_still():
+    agent = _agent(horizon=2, search="progress")
+    agent.reset(_state())
+    rates, score = agent.simulate(_state(), np.array([[LEFT, RIGHT, UP, DOWN, STAY]]), progress=True)
+    np.testing.assert_array_equal(rates, [[0.0, 1.0, 0.0, 1.0, 0.0]])
+    np.testing.assert_array_equal(score, [[0.0, -COLLISION_COST, 0.0, -COLLISION_COST, 0.0]])
+
+
+def test_a_held_move_is_what_walks_the_human_toward_the_goal():
+    every = np.arange(5)[None]
+    once = _agent(horizon=12, search="progress", policy=PrefersStay(), hold=0)
+    once.reset(_open_state())
+    assert np.all(once.simulate(_open_state(), every, progress=True)[1] == 0)  # one step never pulls
+    assert once.allowed(_open_state()).all()
+    held = _agent(horizon=12, search="progress", policy=PrefersStay(), hold=5)
+    held.reset(_open_state())
+    score = held.simulate(_open_state(), every[:, :STAY], hold=5, progress=True)[1]
+    assert score[0, RIGHT] > 5.0 and np.all(score[0, [LEFT, UP, DOWN]] == 0)  # RIGHT held tightens it
+    np.testing.assert_array_equal(held.allowed(_open_state()), [[False, True, False, False, False]])
+
+
+def test_an_unknown_search_is_refused():
+    rep = build(ReprConfig(name="world"), PARAMS)
+    with pytest.raises(GuidepipeError, match="agent.plan.search"):
+        LookaheadAgent(LearnedAgent(PrefersRight(), rep), PARAMS, 4, 2, 0.0, 0, search="astar")
