@@ -49,6 +49,9 @@ class HumanConfig:
     pull_away: float = 0.0
 
 
+PLAN_SEARCHES = ("progress", "veto")  # agent.plan.search: how a risky proposal is replaced
+
+
 @dataclass
 class PlanConfig:
     """Lookahead of the ``NAME+plan`` agents (guidepipe.agents.lookahead)."""

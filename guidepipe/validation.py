@@ -18,6 +18,7 @@ from typing import Any
 
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
+from guidepipe.config import PLAN_SEARCHES
 from guidepipe.errors import ConfigError
 from guidepipe.stages.variants import split_name
 
@@ -141,7 +142,7 @@ RULES: tuple[Rule, ...] = (
     within("agent.plan.tolerance", 0, 1, "a collision rate", high_open=True),
     one_of(
         "agent.plan.search",
-        ("progress", "veto"),
+        PLAN_SEARCHES,
         "progress ranks moves by route progress, veto by safety alone",
     ),
     at_least("agent.plan.hold", 0, "steps an axis move is held in the simulated games", integer=True),

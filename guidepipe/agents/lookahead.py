@@ -9,7 +9,7 @@ planner plays ``rollouts`` simulated continuations of ``horizon`` steps after it
 from the env's human model with the planner's own generator (never the game's), the robot from the
 same policy. If the proposal's simulated collision rate is at most ``tolerance`` it is played.
 Otherwise every move is simulated on common random numbers (the m-th continuation of each move sees
-the same human draws) and the policy is sampled again among the moves whose collision rate is within
+the same human draws) and, with ``search="veto"``, the policy is sampled again among the moves whose collision rate is within
 ``tolerance`` of the safest one. Drawing the proposal first is rejection sampling: the move played
 follows the policy restricted to the safe moves, while the four other moves are simulated only when
 the proposal looks unsafe.
@@ -34,6 +34,7 @@ from dataclasses import fields
 import numpy as np
 
 from guidepipe.agents.learned import LearnedAgent, _sample, sharpen
+from guidepipe.config import PLAN_SEARCHES as SEARCHES
 from guidepipe.config import PlanConfig
 from guidepipe.env.core import step
 from guidepipe.env.params import N_ACTIONS, STAY, EnvParams, State
@@ -44,7 +45,6 @@ from guidepipe.stages.variants import split_name
 
 __all__ = ["COLLISION_COST", "SEARCHES", "LookaheadAgent", "SharedDraws", "split_name", "take"]
 
-SEARCHES = ("progress", "veto")
 # Route units a simulated collision scores: far below the progress a horizon can make (a few dozen
 # units either way), so a safer move nearly always wins and progress mostly ranks equally safe ones.
 COLLISION_COST = 200.0
