@@ -1,0 +1,52 @@
+"""Route hint throughput: states/s of ``repr.route``'s carrot on one core, fields already planned.
+
+The hint is computed for every simulated state of the lookahead agents (``NAME+plan``), where it is
+the largest single cost, so its speed sets theirs. Run alone with ``python bench/bench_route.py``
+or through ``bench/run.py``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from guidepipe.env.core import reset
+from guidepipe.env.maps import sample_maps
+from guidepipe.env.params import EnvParams
+from guidepipe.representations import route
+
+
+def bench_route(maps: int = 200, copies: int = 20, repeats: int = 5) -> dict:
+    """Best and median states/s over ``repeats`` passes: ``copies`` states per one-obstacle map, the
+    humans spread over the map (the lookahead's batches: every game's state repeated)."""
+    params = EnvParams()  # the evaluation's maps
+    suite = sample_maps(params, maps, seed=0, n_obstacles=1)
+    rows = np.repeat(np.arange(maps), copies)
+    state = reset(suite.start[rows], suite.goal[rows], suite.obstacles[rows], suite.obstacle_mask[rows])
+    rng = np.random.default_rng(0)
+    state.human[:] = rng.uniform([0.0, 0.0], [params.width, params.height], (len(rows), 2))
+    start = time.perf_counter()
+    route.fields_for(params, state)  # plans every map once (cached after)
+    plan_seconds = time.perf_counter() - start
+    rates = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        route.route_hint(params, state)
+        rates.append(len(rows) / (time.perf_counter() - start))
+    rates.sort()
+    best, median = rates[-1], rates[len(rates) // 2]
+    print(
+        f"route hint: {best:,.0f} states/s best, {median:,.0f} median ({len(rows)} states on {maps} "
+        f"one-obstacle maps; planning the maps {plan_seconds:.1f} s, {1000 * plan_seconds / maps:.0f} ms each)"
+    )
+    return {
+        "route_hint_states_per_s": round(best),
+        "route_hint_states_per_s_median": round(median),
+        "route_plan_ms_per_map": round(1000 * plan_seconds / maps, 1),
+        "n_states": len(rows),
+    }
+
+
+if __name__ == "__main__":
+    bench_route()
