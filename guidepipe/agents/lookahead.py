@@ -9,10 +9,10 @@ planner plays ``rollouts`` simulated continuations of ``horizon`` steps after it
 from the env's human model with the planner's own generator (never the game's), the robot from the
 same policy. If the proposal's simulated collision rate is at most ``tolerance`` it is played.
 Otherwise every move is simulated on common random numbers (the m-th continuation of each move sees
-the same human draws) and, with ``search="veto"``, the policy is sampled again among the moves whose collision rate is within
-``tolerance`` of the safest one. Drawing the proposal first is rejection sampling: the move played
-follows the policy restricted to the safe moves, while the four other moves are simulated only when
-the proposal looks unsafe.
+the same human draws) and, with ``search="veto"``, the policy is sampled again among the moves whose
+collision rate is within ``tolerance`` of the safest one. Drawing the proposal first is rejection
+sampling: the move played follows the policy restricted to the allowed moves, while the other moves
+are simulated only when the proposal looks unsafe.
 
 With ``search="progress"`` (the default) the risky proposal's replacement is chosen by what the
 simulated games achieve, not only by how safe they are: each candidate's score is the human's progress

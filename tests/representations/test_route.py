@@ -50,6 +50,29 @@ def test_a_batch_of_maps_gives_each_game_its_own_route_and_the_cache_changes_not
     np.testing.assert_array_equal(route.route_hint(PARAMS, states), batch)
 
 
+def test_a_subset_of_a_cached_batch_is_served_from_it_with_the_same_fields():
+    states = random_states(PARAMS, 12, n_obstacles=3, seed=5)
+    rows = np.array([7, 2, 2, 11, 0])  # repeated and reordered, as the lookahead's simulated batches
+    subset = states_from_arrays(
+        *(
+            np.asarray(getattr(states, f))[rows]
+            for f in ("robot", "human", "goal", "obstacles", "obstacle_mask")
+        )
+    )
+    route.clear_cache()
+    fresh = route.fields_for(PARAMS, subset)
+    fresh_hint = route.route_hint(PARAMS, subset)
+    route.clear_cache()
+    route.fields_for(PARAMS, states)
+    served = route.fields_for(PARAMS, subset)
+    assert len(route._batches) == 1  # no second batch was combined for the subset
+    pos = np.asarray(subset.human, dtype=float)
+    np.testing.assert_array_equal(served.distance(pos), fresh.distance(pos))
+    np.testing.assert_array_equal(served.path(pos, 30), fresh.path(pos, 30))
+    np.testing.assert_array_equal(route.route_hint(PARAMS, subset), fresh_hint)
+    assert len(route._batches) == 1
+
+
 def test_lidar_with_route_appends_four_features_and_records_the_geometry():
     rep = build(ReprConfig(name="lidar", route=True), PARAMS)
     plain = build(ReprConfig(name="lidar"), PARAMS)
