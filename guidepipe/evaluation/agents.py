@@ -5,7 +5,7 @@ from __future__ import annotations
 import shlex
 from pathlib import Path
 
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from guidepipe.agents.baseline import BaselineAgent
 from guidepipe.env.params import EnvParams
@@ -100,18 +100,8 @@ def _with_lookahead(agent, cfg: DictConfig, params: EnvParams):
             f"agent '{agent.name}+plan' samples its moves, and agent.greedy=true asks for the argmax; set "
             "agent.greedy=false (the default agent config) to evaluate agents with lookahead."
         )
-    plan = cfg.agent.plan
-    return LookaheadAgent(
-        agent,
-        params,
-        int(plan.horizon),
-        int(plan.rollouts),
-        float(plan.tolerance),
-        int(cfg.evaluate.seed),
-        search=str(plan.search),
-        hold=int(plan.hold),
-        margin=float(plan.margin),
-    )
+    plan = OmegaConf.to_container(cfg.agent.plan)  # PlanConfig's fields are the agent's keywords
+    return LookaheadAgent(agent, params, seed=int(cfg.evaluate.seed), **plan)
 
 
 MODEL_CHOICE_KEYS = ("model=", "model.name=", "model.filter=", "model.critic_width=")

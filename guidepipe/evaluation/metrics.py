@@ -58,12 +58,11 @@ def summarize(
     if reference is not None:
         delta, d_low, d_high = paired_difference(rollout.success, reference.success)
         row.update({"diff_vs_baseline": delta, "diff_ci_low": d_low, "diff_ci_high": d_high})
-    if bc is not None:
-        delta, d_low, d_high = paired_difference(rollout.success, bc.success)
-        row.update({"diff_vs_bc": delta, "diff_vs_bc_ci_low": d_low, "diff_vs_bc_ci_high": d_high})
-    if plain is not None:
-        delta, d_low, d_high = paired_difference(rollout.success, plain.success)
-        row.update({"diff_vs_plain": delta, "diff_vs_plain_ci_low": d_low, "diff_vs_plain_ci_high": d_high})
+    for other, played in (("bc", bc), ("plain", plain)):
+        if played is not None:
+            delta, d_low, d_high = paired_difference(rollout.success, played.success)
+            key = f"diff_vs_{other}"
+            row.update({key: delta, f"{key}_ci_low": d_low, f"{key}_ci_high": d_high})
     return row
 
 
