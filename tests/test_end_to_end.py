@@ -62,6 +62,12 @@ def test_guidepipe_all_runs_end_to_end_and_reuses_its_outputs(tmp_path):
         r.get("diff_vs_plain") is None for r in rows if r["agent"] != "bc+plan"
     )  # afbc-128 did not play
     assert all(r["games"] == 10 for r in rows)
+    for r in rows:  # how often the lookahead searched and replaced a move, for agents with lookahead only
+        planned_row = r["agent"].endswith("+plan")
+        assert (r.get("lookahead_replaced_rate") is not None) == planned_row
+        if planned_row:
+            assert 0.0 <= r["lookahead_replaced_rate"] <= r["lookahead_searched_rate"] <= 1.0
+    assert "of moves" in planned.stdout  # printed beside the agent's other figures
 
 
 @pytest.mark.slow

@@ -100,12 +100,19 @@ class LookaheadAgent:
         self.horizon, self.rollouts, self.tolerance, self.seed = horizon, rollouts, tolerance, seed
         self.search, self.hold, self.margin = search, hold, margin
         self.name, self.source = agent.name + SUFFIX, agent.source
-        self.vetoed = 0  # moves replaced by a safer one over the suite (for inspection; not in the results)
+        # over the suite since reset: moves decided, moves whose proposal was searched, moves replaced
+        self.decided = self.searched = self.vetoed = 0
 
     def reset(self, state: State) -> None:
         self.agent.reset(state)
         self.rng = np.random.default_rng([self.seed, 1])  # not the game's generator: no peeking
-        self.vetoed = 0
+        self.decided = self.searched = self.vetoed = 0
+
+    def statistics(self) -> dict[str, float]:
+        """Shares of the moves decided since ``reset``: searched (the proposal looked risky) and
+        replaced (a different move was played); the first is the lookahead's cost, the second its reach."""
+        n = max(self.decided, 1)
+        return {"lookahead_searched_rate": self.searched / n, "lookahead_replaced_rate": self.vetoed / n}
 
     def _policy(self, state: State) -> np.ndarray:
         return sharpen(self.agent.probabilities(state), self.agent.temperature)
@@ -171,11 +178,13 @@ class LookaheadAgent:
         live = np.flatnonzero(~state.done)
         if self.horizon == 0 or live.size == 0:
             return moves
+        self.decided += live.size
         sub = take(state, live)
         risky = self.collision_rates(sub, moves[live][:, None])[:, 0] > self.tolerance
         if not risky.any():
             return moves
         rows = live[risky]
+        self.searched += rows.size
         safe = self.allowed(take(state, rows))
         restricted = probs[rows] * safe
         total = restricted.sum(axis=1, keepdims=True)

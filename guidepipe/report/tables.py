@@ -71,6 +71,7 @@ def full_table(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
         "vs baseline (pp) [95% CI]",
         "AFBC vs BC (pp) [95% CI]",
         "lookahead vs none (pp) [95% CI]",
+        "lookahead searched / replaced % of moves",
     ]
     body = []
     for r in rows:
@@ -89,9 +90,18 @@ def full_table(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
                 _paired(r, "diff_vs_baseline", "diff_ci_low", "diff_ci_high"),
                 _paired(r, "diff_vs_bc", "diff_vs_bc_ci_low", "diff_vs_bc_ci_high"),
                 _paired(r, "diff_vs_plain", "diff_vs_plain_ci_low", "diff_vs_plain_ci_high"),
+                _lookahead(r),
             ]
         )
     return header, body
+
+
+def _lookahead(row: dict) -> str:
+    """'4.1 / 2.3': shares of an agent with lookahead's moves it searched and replaced; '-' otherwise
+    (also for results written before these columns existed)."""
+    if is_missing(row.get("lookahead_replaced_rate")):
+        return "-"
+    return f"{_pct(row['lookahead_searched_rate'])} / {_pct(row['lookahead_replaced_rate'])}"
 
 
 def _paired(row: dict, key: str, low: str, high: str) -> str:

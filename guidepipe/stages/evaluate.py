@@ -64,7 +64,7 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
                     f"{prefix}.loop_rate": row["loop_rate"],
                     **{
                         f"{prefix}.{key}": row[key]
-                        for key in ("diff_vs_baseline", "diff_vs_bc", "diff_vs_plain")
+                        for key in (*PAIRED_KEYS, *LOOKAHEAD_KEYS)
                         if not is_missing(row.get(key))
                     },
                 }
@@ -84,7 +84,11 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
     rows, examples = [], {}
     for k in cfg.evaluate.suites:
         suite = make_suite(params, int(k), int(cfg.evaluate.games), int(cfg.evaluate.seed))
-        rollouts = {name: play(agent, suite) for name, agent in agents.items()}
+        rollouts, statistics = {}, {}
+        for name, agent in agents.items():
+            rollouts[name] = play(agent, suite)
+            if hasattr(agent, "statistics"):  # an agent with lookahead: how often it searched, replaced
+                statistics[name] = agent.statistics()
         reference = rollouts.get("baseline")
         for name, rollout in rollouts.items():
             base, planned = split_name(name)
@@ -98,6 +102,7 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
                 name, suite.name, rollout, reference if name != "baseline" else None, paired_bc, plain
             )
             row["n_obstacles"] = int(k)
+            row.update(statistics.get(name, {}))
             rows.append(row)
             examples[(name, suite.name)] = (suite, rollout, loop_flags(rollout))
             _print_row(row)
@@ -120,7 +125,21 @@ def _print_row(row: dict) -> None:
     print(
         f"{row['agent']:>13} {row['suite']:>6}: success {format_rate(row)}  collision "
         f"{100 * row['human_collision_rate']:.1f}%{_causes(row)}  timeout {100 * row['timeout_rate']:.1f}%  "
-        f"loops {100 * row['loop_rate']:.1f}%  steps {steps}{_vs(row, 'bc')}{_vs(row, 'plain')}"
+        f"loops {100 * row['loop_rate']:.1f}%  steps {steps}{_vs(row, 'bc')}{_vs(row, 'plain')}{_lookahead(row)}"
+    )
+
+
+PAIRED_KEYS = ("diff_vs_baseline", "diff_vs_bc", "diff_vs_plain")
+LOOKAHEAD_KEYS = ("lookahead_searched_rate", "lookahead_replaced_rate")
+
+
+def _lookahead(row: dict) -> str:
+    """'  searched 4.1% replaced 2.3% of moves': what an agent with lookahead did, when it is one."""
+    if is_missing(row.get("lookahead_replaced_rate")):
+        return ""
+    return (
+        f"  searched {100 * row['lookahead_searched_rate']:.1f}% replaced "
+        f"{100 * row['lookahead_replaced_rate']:.1f}% of moves"
     )
 
 
@@ -148,8 +167,8 @@ def _cache_dir(cfg: DictConfig, agents: dict) -> Path:
         "loop_breaking": cfg.agent.loop_breaking,
     }
     if any(split_name(name)[1] for name in agents):
-        # results 2: rows with lookahead carry diff_vs_plain
-        sections["agent"]["plan"] = OmegaConf.to_container(cfg.agent.plan) | {"results": 2}
+        # results 2: rows with lookahead carry diff_vs_plain; 3: and lookahead_searched/replaced_rate
+        sections["agent"]["plan"] = OmegaConf.to_container(cfg.agent.plan) | {"results": 3}
     sections["results_version"] = RESULTS_VERSION  # results made before a new column are played again
     sections["checkpoints"] = {}
     for name in agents:

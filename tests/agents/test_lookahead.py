@@ -93,6 +93,9 @@ def test_lookahead_vetoes_the_pull_the_plain_policy_makes():
     moves = agent.act(_state(games))
     assert not np.isin(moves, [RIGHT, DOWN]).any()  # every pull into the obstacle vetoed
     assert agent.vetoed >= 0.9 * games  # the proposals RIGHT and DOWN, each replaced
+    stats = agent.statistics()  # one move per game decided, nearly every one searched and replaced
+    assert stats["lookahead_replaced_rate"] == agent.vetoed / games
+    assert 0.9 <= stats["lookahead_replaced_rate"] <= stats["lookahead_searched_rate"] <= 1.0
 
 
 def test_lookahead_is_repeatable_and_leaves_safe_moves_alone():
@@ -104,6 +107,8 @@ def test_lookahead_is_repeatable_and_leaves_safe_moves_alone():
     first, second = a.act(safe), b.act(safe)
     np.testing.assert_array_equal(first, second)
     assert a.vetoed == 0 and np.mean(first == RIGHT) > 0.9
+    assert a.statistics() == {"lookahead_searched_rate": 0.0, "lookahead_replaced_rate": 0.0}
+    assert a.decided == 50
 
 
 def test_names_and_refusals():

@@ -176,3 +176,15 @@ def test_report_names_a_broken_or_stale_latest_run(compose_cfg, tmp_path):
     with pytest.raises(GuidepipeError, match="no longer exists"):
         report.run(cfg, NullTracker())
     assert not (tmp_path / "outputs" / "report").exists()
+
+
+def test_full_table_shows_what_the_lookahead_did_only_for_agents_with_it():
+    from guidepipe.report.tables import full_table
+
+    rows = [
+        _row("bc", "1-obs", 1, 184),
+        _row("bc+plan", "1-obs", 1, 189, lookahead_searched_rate=0.041, lookahead_replaced_rate=0.023),
+    ]
+    header, body = full_table(rows)
+    column = header.index("lookahead searched / replaced % of moves")
+    assert [line[column] for line in body] == ["-", "4.1 / 2.3"]
