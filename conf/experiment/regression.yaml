@@ -9,7 +9,7 @@ train:
   progress: false
 pipeline:
   models: [bc, afbc-256]
-  evaluate_agents: [baseline, oracle]
+  evaluate_agents: [baseline, oracle, bc+plan]  # bc+plan: BC with lookahead (about 40 s of the run)
 evaluate:
   suites: [0, 1]
   games: 100

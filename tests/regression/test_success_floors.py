@@ -52,4 +52,6 @@ def test_the_floors_mean_something(results):
     assert floors["baseline/0-obs"]["floor"] >= 0.85 and floors["oracle/1-obs"]["floor"] >= 0.85
     # ... and the learned agents must have learned the task, or the floors would not catch broken learning
     assert floors["bc/0-obs"]["floor"] >= 0.6 and floors["afbc-256/0-obs"]["floor"] >= 0.6
+    # ... and the lookahead (agent.plan) is covered where it acts, on the obstacle suite
+    assert floors["bc+plan/1-obs"]["floor"] >= 0.6
     assert all(0.0 < f["floor"] <= f["measured"] for f in floors.values())
