@@ -62,6 +62,8 @@ class PlanConfig:
     search: str = "progress"  # replace it by route progress (progress) or by collision rate alone (veto)
     hold: int = 5  # progress: each axis move also tried held this many steps (0 or 1: not tried)
     margin: float = 5.0  # progress: moves within this many route units of the best may be played
+    stall: int = 40  # progress: also search where the human's route progress over this many steps ...
+    stall_progress: float = 20.0  # ... is below this many route units (stall=0: search risky moves only)
 
 
 @dataclass

@@ -147,6 +147,8 @@ RULES: tuple[Rule, ...] = (
     ),
     at_least("agent.plan.hold", 0, "steps an axis move is held in the simulated games", integer=True),
     at_least("agent.plan.margin", 0, "route units"),
+    at_least("agent.plan.stall", 0, "steps over which route progress is measured (0: off)", integer=True),
+    at_least("agent.plan.stall_progress", 0, "route units"),
     one_of("collect.source", ("scripted", "import"), "e.g. collect=import"),
     at_least("collect.games", 1, "the scripted source needs at least one game", integer=True, when=_scripted),
     at_least(

@@ -85,6 +85,8 @@ BAD = [
     ("agent.plan.search=astar", "agent.plan.search=astar"),
     ("agent.plan.hold=-1", "agent.plan.hold=-1"),
     ("agent.plan.margin=-2", "agent.plan.margin=-2"),
+    ("agent.plan.stall=-5", "agent.plan.stall=-5"),
+    ("agent.plan.stall_progress=-1", "agent.plan.stall_progress=-1"),
     ("preprocess.val_fraction=0", "preprocess.val_fraction=0"),
     ("preprocess.val_fraction=1", "preprocess.val_fraction=1"),
     ("preprocess.seed=-1", "preprocess.seed=-1"),

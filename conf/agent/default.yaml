@@ -14,3 +14,5 @@ plan:
   search: progress  # a risky move is replaced by the one whose simulated games make the most route progress (veto: the safest)
   hold: 5           # each axis move is also simulated held for 5 steps (how the human is walked round a corner)
   margin: 5.0       # route units: moves this close to the best are sampled by the policy
+  stall: 40         # also search where the human made less than stall_progress route units of progress
+  stall_progress: 20.0  # over the last `stall` steps (stall: 0 searches risky proposals only)

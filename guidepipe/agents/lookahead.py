@@ -23,12 +23,17 @@ dragging the human into an obstacle's corner, every continuation by the policy f
 is what walks the human around it. Moves scoring within ``margin`` of the best are sampled by the
 policy. ``search="veto"`` keeps only the collision rates (the first version; README compares them).
 
+A game where the policy dithers proposes nothing risky and so is never searched; with ``stall`` > 0
+(progress search only) a game whose human made less than ``stall_progress`` route units of progress
+over the last ``stall`` steps is searched too, whatever its proposal.
+
 What it assumes: the robot knows the rules (leash, moves, obstacles: it sees everything) and a
 model of the human, ``human_params`` (evaluate passes the env's own; README measures a mismatch).
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import fields
 
 import numpy as np
@@ -88,6 +93,8 @@ class LookaheadAgent:
         search: str = PlanConfig.search,
         hold: int = PlanConfig.hold,
         margin: float = PlanConfig.margin,
+        stall: int = PlanConfig.stall,
+        stall_progress: float = PlanConfig.stall_progress,
     ) -> None:
         if search not in SEARCHES:
             raise GuidepipeError(f"agent.plan.search={search!r} is not one of {', '.join(SEARCHES)}.")
@@ -99,6 +106,7 @@ class LookaheadAgent:
         self.agent, self.params = agent, human_params
         self.horizon, self.rollouts, self.tolerance, self.seed = horizon, rollouts, tolerance, seed
         self.search, self.hold, self.margin = search, hold, margin
+        self.stall, self.stall_progress = stall, stall_progress
         self.name, self.source = agent.name + SUFFIX, agent.source
         # over the suite since reset: moves decided, moves whose proposal was searched, moves replaced
         self.decided = self.searched = self.vetoed = 0
@@ -107,6 +115,7 @@ class LookaheadAgent:
         self.agent.reset(state)
         self.rng = np.random.default_rng([self.seed, 1])  # not the game's generator: no peeking
         self.decided = self.searched = self.vetoed = 0
+        self.route_distances: deque[np.ndarray] = deque(maxlen=self.stall + 1)  # the human's, per step
 
     def statistics(self) -> dict[str, float]:
         """Shares of the moves decided since ``reset``: searched (the proposal looked risky) and
@@ -171,16 +180,30 @@ class LookaheadAgent:
             score = np.concatenate([np.maximum(score[:, :STAY], held), score[:, STAY:]], axis=1)
         return score >= score.max(axis=1, keepdims=True) - self.margin - 1e-9
 
+    def stalled(self, state: State) -> np.ndarray:
+        """(B,) games whose human made less than ``stall_progress`` route units of progress over the
+        last ``stall`` steps: where the policy dithers, the search looks for a way on (progress only)."""
+        if self.stall <= 0 or self.search != "progress":
+            return np.zeros(state.batch_size, dtype=bool)
+        self.route_distances.append(route.fields_for(self.params, state).distance(state.human))
+        if len(self.route_distances) <= self.stall:
+            return np.zeros(state.batch_size, dtype=bool)
+        before, now = self.route_distances[0], self.route_distances[-1]
+        with np.errstate(invalid="ignore"):  # inf - inf off the field: not stalled
+            return np.isfinite(before) & np.isfinite(now) & (before - now < self.stall_progress)
+
     def act(self, state: State) -> np.ndarray:
         probs = self._policy(state)
         self.agent.past.push(state)
         moves = _sample(probs, self.agent.rng)
+        stalled = self.stalled(state)
         live = np.flatnonzero(~state.done)
         if self.horizon == 0 or live.size == 0:
             return moves
         self.decided += live.size
         sub = take(state, live)
         risky = self.collision_rates(sub, moves[live][:, None])[:, 0] > self.tolerance
+        risky |= stalled[live]
         if not risky.any():
             return moves
         rows = live[risky]

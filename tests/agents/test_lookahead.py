@@ -150,3 +150,37 @@ def test_an_unknown_search_is_refused():
     rep = build(ReprConfig(name="world"), PARAMS)
     with pytest.raises(GuidepipeError, match="agent.plan.search"):
         LookaheadAgent(LearnedAgent(PrefersRight(), rep), PARAMS, 4, 2, 0.0, 0, search="astar")
+
+
+def test_a_stalled_game_is_searched_and_walked_on():
+    """A policy that stays put never proposes a risky move, so only the stall check makes it search:
+    after ``stall`` steps without route progress the stalled games play the held RIGHT."""
+    from guidepipe.env.core import step
+
+    rep = build(ReprConfig(name="world"), PARAMS)
+    games = 50
+    start = _open_state()
+    state = type(start)(**{k: np.repeat(v, games, axis=0) for k, v in vars(start).items()})
+    agents = {
+        stall: LookaheadAgent(
+            LearnedAgent(PrefersStay(), rep, greedy=False, seed=1), PARAMS, 12, 3, 0.0, 1,
+            search="progress", hold=5, margin=5.0, stall=stall, stall_progress=1.0,
+        )
+        for stall in (0, 3)
+    }  # fmt: skip
+    rng = np.random.default_rng(0)
+    played = {}
+    for stall, agent in agents.items():
+        s = state
+        agent.reset(s)
+        for _ in range(3):  # the stall window fills; nothing is risky, nothing is searched
+            s, *_ = step(PARAMS, s, agent.act(s), rng)
+        assert agent.searched == 0
+        not_moved = s.human[:, 0] == 100.0  # no route progress: the leash stayed slack
+        played[stall] = (agent.act(s), not_moved)
+    moves, stalled = played[3]
+    # (a game whose robot stepped back earlier may need longer than the horizon to tighten the leash)
+    assert stalled.sum() >= 40 and np.mean(moves[stalled] == RIGHT) >= 0.9
+    assert agents[3].searched == stalled.sum()
+    moves, _ = played[0]
+    assert np.mean(moves == STAY) > 0.8 and agents[0].searched == 0  # stall=0: searched only when risky
