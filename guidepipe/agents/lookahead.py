@@ -109,19 +109,20 @@ class LookaheadAgent:
         self.stall, self.stall_progress = stall, stall_progress
         self.name, self.source = agent.name + SUFFIX, agent.source
         # over the suite since reset: moves decided, moves whose proposal was searched, moves replaced
-        self.decided = self.searched = self.vetoed = 0
+        self.decided = self.searched = self.replaced = 0
 
     def reset(self, state: State) -> None:
         self.agent.reset(state)
         self.rng = np.random.default_rng([self.seed, 1])  # not the game's generator: no peeking
-        self.decided = self.searched = self.vetoed = 0
+        self.decided = self.searched = self.replaced = 0
         self.route_distances: deque[np.ndarray] = deque(maxlen=self.stall + 1)  # the human's, per step
 
     def statistics(self) -> dict[str, float]:
-        """Shares of the moves decided since ``reset``: searched (the proposal looked risky) and
-        replaced (a different move was played); the first is the lookahead's cost, the second its reach."""
+        """Shares of the moves decided since ``reset``: searched (the proposal looked risky, or the game
+        stalled) and replaced (a different move was played); the first is the lookahead's cost, the
+        second its reach."""
         n = max(self.decided, 1)
-        return {"lookahead_searched_rate": self.searched / n, "lookahead_replaced_rate": self.vetoed / n}
+        return {"lookahead_searched_rate": self.searched / n, "lookahead_replaced_rate": self.replaced / n}
 
     def _policy(self, state: State) -> np.ndarray:
         return sharpen(self.agent.probabilities(state), self.agent.temperature)
@@ -216,7 +217,7 @@ class LookaheadAgent:
             total > 0, restricted / np.maximum(total, 1e-300), safe / safe.sum(1, keepdims=True)
         )
         chosen = _sample(restricted, self.rng)
-        self.vetoed += int(np.sum(chosen != moves[rows]))
+        self.replaced += int(np.sum(chosen != moves[rows]))
         out = moves.copy()
         out[rows] = chosen
         return out

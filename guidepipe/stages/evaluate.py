@@ -20,6 +20,9 @@ from guidepipe.evaluation.rollout import make_suite, play
 from guidepipe.files import atomic_write_text, run_dir
 from guidepipe.stages.variants import PLAN_SUFFIX, split_name
 
+PAIRED_KEYS = ("diff_vs_baseline", "diff_vs_bc", "diff_vs_plain")  # logged to MLflow where present
+LOOKAHEAD_KEYS = ("lookahead_searched_rate", "lookahead_replaced_rate")  # agents with lookahead only
+
 
 def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
     params = env_params(cfg.env, cfg.human)
@@ -127,10 +130,6 @@ def _print_row(row: dict) -> None:
         f"{100 * row['human_collision_rate']:.1f}%{_causes(row)}  timeout {100 * row['timeout_rate']:.1f}%  "
         f"loops {100 * row['loop_rate']:.1f}%  steps {steps}{_vs(row, 'bc')}{_vs(row, 'plain')}{_lookahead(row)}"
     )
-
-
-PAIRED_KEYS = ("diff_vs_baseline", "diff_vs_bc", "diff_vs_plain")
-LOOKAHEAD_KEYS = ("lookahead_searched_rate", "lookahead_replaced_rate")
 
 
 def _lookahead(row: dict) -> str:

@@ -92,9 +92,9 @@ def test_lookahead_vetoes_the_pull_the_plain_policy_makes():
     agent.reset(_state(games))
     moves = agent.act(_state(games))
     assert not np.isin(moves, [RIGHT, DOWN]).any()  # every pull into the obstacle vetoed
-    assert agent.vetoed >= 0.9 * games  # the proposals RIGHT and DOWN, each replaced
+    assert agent.replaced >= 0.9 * games  # the proposals RIGHT and DOWN, each replaced
     stats = agent.statistics()  # one move per game decided, nearly every one searched and replaced
-    assert stats["lookahead_replaced_rate"] == agent.vetoed / games
+    assert stats["lookahead_replaced_rate"] == agent.replaced / games
     assert 0.9 <= stats["lookahead_replaced_rate"] <= stats["lookahead_searched_rate"] <= 1.0
 
 
@@ -106,7 +106,7 @@ def test_lookahead_is_repeatable_and_leaves_safe_moves_alone():
         agent.reset(safe)
     first, second = a.act(safe), b.act(safe)
     np.testing.assert_array_equal(first, second)
-    assert a.vetoed == 0 and np.mean(first == RIGHT) > 0.9
+    assert a.replaced == 0 and np.mean(first == RIGHT) > 0.9
     assert a.statistics() == {"lookahead_searched_rate": 0.0, "lookahead_replaced_rate": 0.0}
     assert a.decided == 50
 
