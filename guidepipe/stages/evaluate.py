@@ -87,11 +87,7 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
     rows, examples = [], {}
     for k in cfg.evaluate.suites:
         suite = make_suite(params, int(k), int(cfg.evaluate.games), int(cfg.evaluate.seed))
-        rollouts, statistics = {}, {}
-        for name, agent in agents.items():
-            rollouts[name] = play(agent, suite)
-            if hasattr(agent, "statistics"):  # an agent with lookahead: how often it searched, replaced
-                statistics[name] = agent.statistics()
+        rollouts = {name: play(agent, suite) for name, agent in agents.items()}
         reference = rollouts.get("baseline")
         for name, rollout in rollouts.items():
             base, planned = split_name(name)
@@ -105,7 +101,9 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
                 name, suite.name, rollout, reference if name != "baseline" else None, paired_bc, plain
             )
             row["n_obstacles"] = int(k)
-            row.update(statistics.get(name, {}))
+            # an agent with lookahead: how often it searched and replaced moves (this suite, until its next reset)
+            if hasattr(agents[name], "statistics"):
+                row.update(agents[name].statistics())
             rows.append(row)
             examples[(name, suite.name)] = (suite, rollout, loop_flags(rollout))
             _print_row(row)
