@@ -2,13 +2,34 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
-import pytest
-from hydra import compose, initialize_config_dir
-from hydra.core.global_hydra import GlobalHydra
 
-from guidepipe.config import register_configs
+def _one_share_of_the_cores_per_worker() -> None:
+    """Under ``pytest -n N`` give each worker its own share of the cores, before numpy and torch load.
+
+    The trainer and numpy use every core the process may use; two workers each using both cores
+    ran the two slowest tests side by side at a third of their speed.
+    """
+    worker = os.environ.get("PYTEST_XDIST_WORKER")
+    count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    if not worker or count < 2 or not hasattr(os, "sched_setaffinity"):
+        return
+    cores = sorted(os.sched_getaffinity(0))
+    share = cores[int(worker.removeprefix("gw")) % count :: count]
+    if share:
+        os.sched_setaffinity(0, share)
+        os.environ["OMP_NUM_THREADS"] = str(len(share))  # OpenBLAS/OpenMP read it when they load
+
+
+_one_share_of_the_cores_per_worker()
+
+import pytest  # noqa: E402 (after the pinning: numpy and torch must load pinned)
+from hydra import compose, initialize_config_dir  # noqa: E402
+from hydra.core.global_hydra import GlobalHydra  # noqa: E402
+
+from guidepipe.config import register_configs  # noqa: E402
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
