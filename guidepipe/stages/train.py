@@ -79,13 +79,44 @@ def _copy_atomic(src: Path, dst: Path) -> None:
     os.replace(tmp, dst)
 
 
-def _skip(stable: Path) -> dict:
+def _skip(cfg: DictConfig, tracker, stable: Path) -> dict:
     summary = json.loads((stable / "summary.json").read_text()) if (stable / "summary.json").exists() else {}
     print(
         f"train: {stable / 'best.pt'} already holds this model trained on this data with this config; "
         "skipping (train.force=true retrains, train.resume=true continues from last.pt)."
     )
+    _log_reused(cfg, tracker, stable, summary)
     return {**summary, "checkpoint": str(stable / "best.pt"), "skipped": True}
+
+
+def _log_reused(cfg: DictConfig, tracker, stable: Path, summary: dict) -> None:
+    """A run for the reused model too, so a sweep's parent has a child per width, trained or not.
+
+    It carries the config, the kept model's figures and its epoch history (from ``last.pt``), tagged
+    ``reused=true``; the checkpoint itself stays with the run that trained it (same ``checkpoint_key``).
+    """
+    from guidepipe.tracking import flatten
+
+    tags = {
+        "stage": "train", "model": agent_name(cfg), "repr": cfg.repr.name, "checkpoint_key": stable.name,
+        "reused": "true", "checkpoint": str(stable / "best.pt"),
+    }  # fmt: skip
+    with tracker.run(f"train-{agent_name(cfg)}-{cfg.repr.name}", tags=tags):
+        tracker.log_params(flatten(OmegaConf.to_container(cfg, resolve=True)))
+        for row in _history(stable / "last.pt"):
+            tracker.log_metrics({k: v for k, v in row.items() if k != "epoch"}, step=int(row["epoch"]))
+        tracker.log_metrics({k: summary[k] for k in ("best_val_acc", "best_epoch") if k in summary})
+
+
+def _history(last: Path) -> list[dict]:
+    """The epoch metrics a ``last.pt`` holds; none when it is gone (the model itself is in best.pt)."""
+    from guidepipe.algos.checkpoint import load_checkpoint
+    from guidepipe.errors import GuidepipeError
+
+    try:
+        return list(load_checkpoint(last).get("history", [])) if last.exists() else []
+    except GuidepipeError:
+        return []
 
 
 def run(cfg: DictConfig, tracker) -> dict:
@@ -94,7 +125,7 @@ def run(cfg: DictConfig, tracker) -> dict:
     stable = checkpoint_dir(cfg)
     force = bool(cfg.train.get("force", False))
     if (stable / "best.pt").exists() and not force and not cfg.train.resume:
-        return _skip(stable)
+        return _skip(cfg, tracker, stable)
     dataset = load_processed(cfg)
     run_dir = _run_dir(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)

@@ -149,6 +149,33 @@ def test_train_run_is_logged_to_mlflow(compose_cfg, tmp_path):
     assert [a.path for a in client.list_artifacts(run.info.run_id, "checkpoint")] == ["checkpoint/best.pt"]
 
 
+def test_a_reused_model_is_logged_too_with_its_history(compose_cfg, tmp_path):
+    """A sweep's parent gets a child per width, also for a width trained earlier (and skipped now)."""
+    import mlflow
+
+    cfg = compose_cfg(*FAST, "model=afbc", "model.critic_width=32", stage="train")
+    write_processed_like(cfg)
+    tracker = MlflowTracker("sqlite:///outputs/mlflow.db", "train-test", root=tmp_path)
+    first, second = train.run(cfg, tracker), train.run(cfg, tracker)
+    assert not first["skipped"] and second["skipped"]
+    client = mlflow.MlflowClient(tracking_uri=tracker.uri)
+    runs = client.search_runs([client.get_experiment_by_name("train-test").experiment_id])
+    (reused,) = [r for r in runs if r.data.tags.get("reused") == "true"]
+    (trained,) = [r for r in runs if r.data.tags.get("reused") != "true"]
+    assert reused.data.tags["checkpoint_key"] == trained.data.tags["checkpoint_key"]
+    assert reused.data.tags["model"] == "afbc-32" and reused.data.params["model.critic_width"] == "32"
+    assert reused.data.metrics["best_val_acc"] == pytest.approx(first["best_val_acc"])
+    for key in ("val_acc", "critic_loss"):
+        history = sorted((m.step, m.value) for m in client.get_metric_history(reused.info.run_id, key))
+        expected = sorted((m.step, m.value) for m in client.get_metric_history(trained.info.run_id, key))
+        assert (
+            [step for step, _ in history]
+            == [step for step, _ in expected]
+            == list(range(1, first["epochs"] + 1))
+        )
+        assert [v for _, v in history] == pytest.approx([v for _, v in expected])
+
+
 def test_failed_first_training_leaves_no_empty_checkpoint_folder(compose_cfg, monkeypatch):
     cfg = compose_cfg(*FAST, "model=bc", stage="train")
     write_processed_like(cfg)
