@@ -128,6 +128,17 @@ def run_stage(cfg) -> dict:
         _remove_empty_run_dir()
         print(f"error: {err}", file=sys.stderr)
         sys.exit(err.exit_code)
+    except KeyboardInterrupt:
+        if cfg.debug:
+            raise
+        _remove_empty_run_dir()
+        print(
+            f"\nguidepipe {cfg.stage}: interrupted. Every file is written whole or not at all, so what is "
+            "there is complete; the same command again reuses it (a training continues from its last "
+            "finished epoch with train.resume=true).",
+            file=sys.stderr,
+        )
+        sys.exit(130)
 
 
 def _remove_empty_run_dir() -> None:
@@ -143,6 +154,9 @@ def _remove_empty_run_dir() -> None:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     if run_dir.is_dir() and all(p.name == ".hydra" or p.suffix == ".log" for p in run_dir.iterdir()):
         shutil.rmtree(run_dir, ignore_errors=True)
+        for parent in run_dir.parents[:2]:  # runs/<stage>/ and runs/ when this was their only run
+            if parent.is_dir() and not any(parent.iterdir()):
+                parent.rmdir()
 
 
 def _hydra_run(stage: str, overrides: list[str], multirun: bool) -> None:
@@ -157,9 +171,22 @@ def _hydra_run(stage: str, overrides: list[str], multirun: bool) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    args = list(sys.argv[1:] if argv is None else argv)
+    try:
+        _main(list(sys.argv[1:] if argv is None else argv))
+    except BrokenPipeError:
+        # the reader of our output went away (`guidepipe train --help | head`): not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        sys.exit(0)
+
+
+def _main(args: list[str]) -> None:
     if not args or args[0] in ("-h", "--help", "help"):
         print_help()
+        return
+    if args[0] == "--version":
+        from importlib.metadata import version
+
+        print(f"guidepipe {version('guidepipe')}")
         return
     stage, rest = args[0], args[1:]
     if stage not in STAGES:

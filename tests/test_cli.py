@@ -73,5 +73,19 @@ def test_a_failed_run_leaves_no_empty_run_dir(tmp_path):
     """train with no processed data fails in the stage, after Hydra made its run dir."""
     result = guidepipe("train", f"paths.root={tmp_path}", "tracking=none")
     assert result.returncode != 0 and "error:" in result.stderr and "Traceback" not in result.stderr
-    runs = tmp_path / "outputs" / "runs" / "train"
-    assert not runs.exists() or not any(runs.iterdir())
+    assert not (tmp_path / "outputs" / "runs").exists()  # not even the empty folders above the run dir
+
+
+def test_help_into_a_closed_pipe_is_not_an_error():
+    import subprocess
+    import sys
+
+    cmd = f"{sys.executable} -m guidepipe.cli all --help | head -1"
+    result = subprocess.run(["bash", "-o", "pipefail", "-c", cmd], capture_output=True, text=True)
+    assert result.returncode == 0 and result.stdout.startswith("guidepipe all:")
+    assert "BrokenPipeError" not in result.stderr and "Traceback" not in result.stderr
+
+
+def test_version_is_printed():
+    result = guidepipe("--version")
+    assert result.returncode == 0 and result.stdout.startswith("guidepipe ")
