@@ -58,9 +58,16 @@ def build_agents(cfg: DictConfig, params: EnvParams) -> dict:
                         f"agent.checkpoints.{base} points to {path}, which does not exist; give the path "
                         "of a best.pt written by `guidepipe train` (outputs/checkpoints/*/best.pt)."
                     )
+                others = same_data_checkpoints(cfg, base)
+                elsewhere = (
+                    f" Trained on this data with other settings: {'; '.join(others)}; add those overrides "
+                    f"to this command to evaluate it, or name it with +agent.checkpoints.{base}=PATH."
+                    if others
+                    else ""
+                )
                 print(
-                    f"note: no checkpoint for agent '{name}' on this dataset; skipped "
-                    f"(train it with: {_train_command(cfg, base)})."
+                    f"note: no checkpoint for agent '{name}' on this dataset with these settings; skipped "
+                    f"(train it with: {_train_command(cfg, base)}).{elsewhere}"
                 )
                 continue
             from guidepipe.agents.learned import LearnedAgent
@@ -89,6 +96,43 @@ def build_agents(cfg: DictConfig, params: EnvParams) -> dict:
             "or add baseline to agent.agents."
         )
     return agents
+
+
+def same_data_checkpoints(cfg: DictConfig, name: str, limit: int = 3) -> list[str]:
+    """Checkpoints of agent ``name`` trained on this config's data (same collect, env, human, repr and
+    preprocess sections) with other model or train settings, each as ``path (key: ours -> theirs)``.
+
+    What a user most often forgot is to repeat a train override (train.epochs=...) for evaluate.
+    """
+    from guidepipe.algos.checkpoint import load_checkpoint
+    from guidepipe.data.keys import describe_changes
+    from guidepipe.stages.train import TRAIN_SECTIONS, checkpoint_dir
+    from guidepipe.stages.variants import with_model
+
+    folder = checkpoint_dir(with_model(cfg, name))
+    ours = OmegaConf.to_container(with_model(cfg, name), resolve=True)
+    data_sections = [s for s in TRAIN_SECTIONS if s not in ("model", "train")]
+    found = []
+    for best in sorted(folder.parent.glob(f"{folder.name.rsplit('-', 1)[0]}-*/best.pt")):
+        try:
+            theirs = load_checkpoint(best).get("config", {})
+        except GuidepipeError:
+            continue
+        if any(theirs.get(s) != ours.get(s) for s in data_sections):
+            continue
+        found.append(f"{best} ({describe_changes(_learned(ours), _learned(theirs))})")
+    return found[:limit]
+
+
+def _learned(config: dict) -> dict:
+    """The model and train sections of a resolved config, without the keys that change how a run is
+    carried out (train.threads, ...), not what it learns."""
+    from guidepipe.stages.train import NOT_HASHED_TRAIN
+
+    return {
+        s: {k: v for k, v in config.get(s, {}).items() if s != "train" or k not in NOT_HASHED_TRAIN}
+        for s in ("model", "train")
+    }
 
 
 def _with_lookahead(agent, cfg: DictConfig, params: EnvParams):

@@ -35,3 +35,37 @@ def test_a_checkpoint_folder_stands_for_its_best_pt(tmp_path):
         "evaluate", [f"paths.root={tmp_path}", "+agent.checkpoints.mine=outputs/checkpoints/mine"]
     )
     assert checkpoint_for(relative, "mine") == folder / "best.pt"
+
+
+def test_a_missing_agent_names_its_checkpoints_on_the_same_data_with_other_settings(tmp_path, capsys):
+    """Trained with train.epochs=2, evaluated without it: the note says which override is missing."""
+    from algos.algos_data import write_processed_like
+
+    from guidepipe.config import env_params
+    from guidepipe.evaluation.agents import build_agents, same_data_checkpoints
+    from guidepipe.stages import train
+    from guidepipe.tracking import NullTracker
+
+    common = [
+        f"paths.root={tmp_path}",
+        "repr=world",
+        "train.batch_size=64",
+        "train.progress=false",
+        "model.hidden=[64]",
+    ]
+    trained = compose("train", [*common, "model=bc", "train.epochs=2"])
+    write_processed_like(trained)
+    train.run(trained, NullTracker())
+    cfg = compose("evaluate", [*common, "agent.agents=[baseline,bc,afbc-256]"])
+    (found,) = same_data_checkpoints(cfg, "bc")
+    assert (
+        found.startswith(str(train.checkpoint_dir(trained) / "best.pt")) and "train.epochs: 15 -> 2" in found
+    )
+    assert same_data_checkpoints(cfg, "afbc-256") == []  # no AFBC was trained
+    other_data = compose("evaluate", [*common, "collect.games=7"])
+    assert same_data_checkpoints(other_data, "bc") == []  # trained on other data: not offered
+    agents = build_agents(cfg, env_params(cfg.env, cfg.human))
+    assert list(agents) == ["baseline"]
+    out = capsys.readouterr().out
+    assert "no checkpoint for agent 'bc'" in out and "train.epochs: 15 -> 2" in out
+    assert "+agent.checkpoints.bc=PATH" in out
