@@ -8,6 +8,7 @@ one-paragraph message. Heavy libraries are imported lazily so ``guidepipe --help
 from __future__ import annotations
 
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -62,18 +63,47 @@ def _single_values(overrides: list[str]) -> list[list[str]]:
     return variants
 
 
-def _config_message(stage: str, err: Exception) -> str:
+def _config_message(stage: str, err: Exception, overrides: list[str]) -> str:
     texts, seen = [], err
     while seen is not None:  # Hydra wraps the informative OmegaConf error as the cause
         texts.append(str(seen))
         seen = seen.__cause__
     lines = [ln.strip() for t in texts for ln in t.splitlines()]
     detail = " ".join(ln for ln in lines if ln and not ln.startswith(("object_type", "To append")))
+    detail = re.sub(r" reference_type=\S+", "", detail)  # schema class names say nothing to a user
+    detail = re.sub(r" Config search path:.*", "", detail)  # where Hydra looked: noise here
+    unknown = re.search(r"Key '[^']+' not in '[^']+' full_key: (\S+)", detail)
+    near = _nearest_key(stage, unknown.group(1), overrides) if unknown else None
+    detail += f" (did you mean {near}?)" if near and near != unknown.group(1) else ""
     return (
         f"guidepipe {stage}: the configuration was refused before any work: {detail}. "
         f"Check the spelling and type of the key (`guidepipe {stage} --help` lists every key with its "
         "default value; add a new key with +key=value only if the stage reads it)."
     )
+
+
+def _nearest_key(stage: str, key: str, overrides: list[str]) -> str | None:
+    """The real key most like a misspelt one (``collect.gmaes`` -> ``collect.games``), if any is close.
+
+    Called inside the failed compose's Hydra context; the config is composed again from the group
+    choices of ``overrides`` (``collect=import``), whose keys are what the user could have meant.
+    """
+    import difflib
+
+    from hydra import compose as hydra_compose
+    from omegaconf import OmegaConf
+
+    from guidepipe.validation import _all_keys
+
+    choices = [o for o in overrides if "=" in o and "." not in o.split("=", 1)[0] and not o.startswith("+")]
+    try:
+        cfg = hydra_compose("config", overrides=[f"stage={stage}", *choices])
+    except Exception:  # a bad group choice: no suggestion rather than a second error
+        return None
+    known = [k for k in _all_keys(OmegaConf.to_container(cfg, resolve=False)) if not k.startswith("hydra")]
+    alike = [k for k in known if k.count(".") == key.count(".")]  # same depth
+    near = difflib.get_close_matches(key, alike, n=1)
+    return near[0] if near else None
 
 
 def compose(stage: str, overrides: list[str], multirun: bool = False, ranges: bool = True):
@@ -89,10 +119,11 @@ def compose(stage: str, overrides: list[str], multirun: bool = False, ranges: bo
     GlobalHydra.instance().clear()
     try:
         with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
-            checks = _single_values(overrides) if multirun else [overrides]
-            cfgs = [hydra_compose("config", overrides=[f"stage={stage}", *o]) for o in checks]
-    except Exception as err:  # Hydra raises several exception types for bad overrides
-        raise ConfigError(_config_message(stage, err)) from err
+            try:
+                checks = _single_values(overrides) if multirun else [overrides]
+                cfgs = [hydra_compose("config", overrides=[f"stage={stage}", *o]) for o in checks]
+            except Exception as err:  # Hydra raises several exception types for bad overrides
+                raise ConfigError(_config_message(stage, err, overrides)) from err
     finally:
         GlobalHydra.instance().clear()
     check_known_keys(cfgs[0])  # a sweep's values share their keys

@@ -89,3 +89,15 @@ def test_help_into_a_closed_pipe_is_not_an_error():
 def test_version_is_printed():
     result = guidepipe("--version")
     assert result.returncode == 0 and result.stdout.startswith("guidepipe ")
+
+
+def test_all_says_that_it_trains_pipeline_models_whatever_model_is_chosen(monkeypatch, capsys):
+    from guidepipe.data import keys
+    from guidepipe.stages import all_stages
+
+    monkeypatch.setattr(keys, "hydra_overrides", lambda: ["stage=all", "model=bc", "train.epochs=2"])
+    all_stages._note_model_choice()
+    assert "note: all trains every model of pipeline.models; model=bc" in capsys.readouterr().out
+    monkeypatch.setattr(keys, "hydra_overrides", lambda: ["stage=all", "model.hidden=[64]"])
+    all_stages._note_model_choice()
+    assert capsys.readouterr().out == ""

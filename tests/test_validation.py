@@ -253,3 +253,25 @@ def test_cli_refuses_zero_epochs_before_any_work(tmp_path):
     assert "train.epochs=0" in result.stderr and "Traceback" not in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1  # one paragraph
     assert not (tmp_path / "outputs").exists()  # no run folder, no checkpoints, no MLflow database
+
+
+@pytest.mark.parametrize(
+    ("overrides", "hint"),
+    [(["collect.gmaes=6"], "collect.games"), (["collect=import", "collect.pth=x"], "collect.path"),
+     (["colect.games=6"], "collect")],
+)  # fmt: skip
+def test_a_misspelt_key_is_refused_with_the_nearest_real_key(overrides, hint):
+    with pytest.raises(ConfigError) as err:
+        compose("collect", overrides)
+    message = str(err.value)
+    assert f"(did you mean {hint}?)" in message and "\n" not in message and "reference_type" not in message
+
+
+def test_a_wrong_type_or_group_option_gets_no_key_hint_and_no_search_path():
+    with pytest.raises(ConfigError) as err:
+        compose("train", ["train.epochs=abc"])
+    assert "train.epochs" in str(err.value) and "did you mean" not in str(err.value)
+    with pytest.raises(ConfigError) as err:
+        compose("train", ["repr=foo"])
+    message = str(err.value)
+    assert "egocentric lidar pixel world" in message and "search path" not in message

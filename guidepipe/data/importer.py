@@ -143,7 +143,9 @@ def find_games(directory: Path, limit: int = 0) -> list[GameFiles]:
     if not directory.is_dir():
         raise GuidepipeError(
             f"collect.path={directory} is not a folder; point it at the folder holding map_data_NN.csv and "
-            "game_data_NN.csv (e.g. collect.path=../shared/datasets/human-human-smallmap/raw)."
+            "game_data_NN.csv, as an absolute path or one relative to paths.root (not to the current "
+            "folder). The default recordings are under paths.shared (../shared from paths.root): "
+            "paths.shared=/abs/path/to/shared finds them when paths.root is elsewhere."
         )
     games = _numbered(directory, GAME_RE, "game_data")
     maps = _numbered(directory, MAP_RE, "map_data")

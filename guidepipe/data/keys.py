@@ -63,7 +63,8 @@ def _top(override: str) -> str:
     return key.split("@", 1)[1] if "@" in key else re.split(r"[.]", key)[0]
 
 
-def _hydra_overrides() -> list[str] | None:
+def hydra_overrides() -> list[str] | None:
+    """The command line's overrides inside a Hydra run; None outside one (tests, API use)."""
     try:
         from hydra.core.hydra_config import HydraConfig
 
@@ -141,7 +142,7 @@ def _rebuilt_overrides(cfg: DictConfig, names: tuple[str, ...]) -> list[str]:
 
 def command(stage: str, cfg: DictConfig, names: tuple[str, ...]) -> str:
     """The exact ``guidepipe <stage> ...`` command line that makes this config's output for ``stage``."""
-    overrides = _hydra_overrides()
+    overrides = hydra_overrides()
     if overrides is None:
         overrides = _rebuilt_overrides(cfg, names)
     keep = [o for o in overrides if _top(o) in (*names, "paths", "experiment")]  # experiments set any section

@@ -69,7 +69,19 @@ def _compare_representations(cfg: DictConfig, tracker, out: Path) -> None:
     print(f"representation comparison: {path}")
 
 
+def _note_model_choice() -> None:
+    """``all model=bc`` still trains every model of pipeline.models: say so rather than surprise."""
+    chosen = [o for o in keys.hydra_overrides() or [] if o.split("=", 1)[0] in ("model", "model.name")]
+    if chosen:
+        print(
+            f"note: all trains every model of pipeline.models; {chosen[0]} only sets the options the "
+            "models share (model.hidden, ...). To train one model, name it: pipeline.models=[bc] "
+            "(or [afbc-256])."
+        )
+
+
 def run(cfg: DictConfig, tracker) -> dict:
+    _note_model_choice()
     out = run_dir(cfg, "all")
     collect.run(cfg, tracker)
     if cfg.pipeline.reprs:

@@ -126,7 +126,7 @@ def _print_row(row: dict) -> None:
     print(
         f"{row['agent']:>13} {row['suite']:>6}: success {format_rate(row)}  collision "
         f"{100 * row['human_collision_rate']:.1f}%{_causes(row)}  timeout {100 * row['timeout_rate']:.1f}%  "
-        f"loops {100 * row['loop_rate']:.1f}%  steps {steps}{_vs(row, 'bc')}{_vs(row, 'plain')}{_lookahead(row)}"
+        f"loops {100 * row['loop_rate']:.1f}%  steps to goal {steps}{_vs(row, 'bc')}{_vs(row, 'plain')}{_lookahead(row)}"
     )
 
 

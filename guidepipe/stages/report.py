@@ -189,7 +189,9 @@ def _training_sections(cfg: DictConfig, tmp: Path, plots, learned: dict | None =
                 r.get("dataset", "?"),
                 r["repr"],
                 r["model"]["filter"],
-                str(r["model"]["critic_width"]),
+                "-"
+                if r["model"]["filter"] == "none"
+                else str(r["model"]["critic_width"]),  # BC has no critic
                 str(len(r["history"])),
                 f"{100 * max(h['train_acc'] for h in r['history']):.1f}",
                 f"{100 * max(h['val_acc'] for h in r['history']):.1f}",

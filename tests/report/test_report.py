@@ -106,10 +106,10 @@ def test_training_table_lists_the_evaluated_checkpoints_and_their_dataset(
         {"epoch": 1, "train_acc": 0.61, "val_acc": 0.6},
         {"epoch": 2, "train_acc": 0.7, "val_acc": 0.66},
     ]
-    for run in ("afbc-w256-lidar-aaa", "afbc-w256-lidar-bbb"):  # bbb: trained on another dataset
+    for run in ("afbc-w256-lidar-aaa", "afbc-w256-lidar-bbb", "bc-lidar-ccc"):  # bbb: another dataset
         model = {
-            "name": "afbc",
-            "filter": "exp",
+            "name": run.split("-")[0],
+            "filter": "none" if run.startswith("bc") else "exp",
             "critic_width": 256,
             "hidden": [8],
             "beta": 1.0,
@@ -120,13 +120,19 @@ def test_training_table_lists_the_evaluated_checkpoints_and_their_dataset(
         atomic_save(ckpt, tmp_path / "outputs" / "checkpoints" / run / "last.pt")
     results = json.loads(results_file.read_text())
     results["learned_agents"] = {
-        "afbc-256": {"checkpoint": "x/best.pt", "run": "afbc-w256-lidar-aaa", "dataset": "scripted-lidar-123"}
+        "afbc-256": {
+            "checkpoint": "x/best.pt",
+            "run": "afbc-w256-lidar-aaa",
+            "dataset": "scripted-lidar-123",
+        },
+        "bc": {"checkpoint": "y/best.pt", "run": "bc-lidar-ccc", "dataset": "scripted-lidar-123"},
     }
     results_file.write_text(json.dumps(results))
     cfg = compose_cfg(f"report.results={results_file}", "report.dir=outputs/report", stage="report")
     report.run(cfg, NullTracker())
     md = (tmp_path / "outputs" / "report" / "report.md").read_text()
     assert "| afbc-w256-lidar-aaa | scripted-lidar-123 | lidar | exp | 256 | 2 | 70.0 | 66.0 |" in md
+    assert "| bc-lidar-ccc | scripted-lidar-123 | lidar | none | - | 2 | 70.0 | 66.0 |" in md  # no critic
     assert "afbc-w256-lidar-bbb" not in md and "Learned agents trained on: `scripted-lidar-123`" in md
 
 
