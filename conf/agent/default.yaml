@@ -13,6 +13,7 @@ plan:
   tolerance: 0.0
   search: progress  # a risky move is replaced by the one whose simulated games make the most route progress (veto: the safest)
   hold: 5           # each axis move is also simulated held for 5 steps (how the human is walked round a corner)
-  margin: 5.0       # route units: moves this close to the best are sampled by the policy
+  margin: 0.0       # route units: moves this close to the best are sampled by the policy; 0: the best
+                    # (validation seed: +0.0 to +2.3 points against 5 on 6 agent/suite pairs, README)
   stall: 40         # also search where the human made less than stall_progress route units of progress
   stall_progress: 20.0  # over the last `stall` steps (stall: 0 searches risky proposals only)
