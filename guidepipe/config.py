@@ -61,7 +61,7 @@ class PlanConfig:
     tolerance: float = 0.0  # collision rate above which a proposal is replaced (veto: by the safest moves')
     search: str = "progress"  # replace it by route progress (progress) or by collision rate alone (veto)
     hold: int = 5  # progress: each axis move also tried held this many steps (0 or 1: not tried)
-    margin: float = 0.0  # progress: moves within this many route units of the best may be played (0: the best)
+    margin: float = 0.0  # progress: moves this many route units from the best may be played (0: the best)
     stall: int = 40  # progress: also search where the human's route progress over this many steps ...
     stall_progress: float = 20.0  # ... is below this many route units (stall=0: search risky moves only)
 

@@ -91,8 +91,11 @@ def numeric(raw: pd.DataFrame, required: list[str] | tuple[str, ...], path: Path
     """The required columns as float64; a missing column or a non-number (or empty cell) raises."""
     missing = [c for c in required if c not in raw.columns]
     if missing:
+        header = ", ".join(map(str, raw.columns))
+        other = next((sep for sep in (";", "\t", "|") if any(sep in str(c) for c in raw.columns)), None)
+        hint = f" The header holds {other!r}: the file must be comma-separated." if other else ""
         raise GuidepipeError(
-            f"{path} has no column {', '.join(missing)} (its header: {', '.join(map(str, raw.columns))}). "
+            f"{path} has no column {', '.join(missing)} (its header: {header}).{hint} "
             "The recorded format is described in datasets/human-human-smallmap/README.md."
         )
     out = {}

@@ -73,6 +73,9 @@ def _break(folder: Path, case: str, header: str) -> str:
     if case == "missing column":
         game.write_text("\n".join(ln.split(",", 1)[1] for ln in lines) + "\n")  # drop P1_X
         return "game_data_01.csv has no column P1_X"
+    if case == "semicolon-separated":
+        game.write_text("\n".join(ln.replace(",", ";") for ln in lines) + "\n")
+        return "The header holds ';': the file must be comma-separated"
     if case == "non-number":
         cells = lines[2].split(",")
         cells[6] = "5x"
@@ -132,7 +135,7 @@ def _break(folder: Path, case: str, header: str) -> str:
 
 
 BROKEN = [
-    "missing map file", "missing column", "non-number", "jump", "empty game", "truncated game",
+    "missing map file", "missing column", "semicolon-separated", "non-number", "jump", "empty game", "truncated game",
     "duplicate game number", "folder named like a game", "player far off the map", "unreadable csv",
     "two map rows", "goal off the map", "obstacle of negative size", "obstacle off the map",
     "start inside an obstacle",
