@@ -93,14 +93,14 @@ def _nearest_key(stage: str, key: str, overrides: list[str]) -> str | None:
     from hydra import compose as hydra_compose
     from omegaconf import OmegaConf
 
-    from guidepipe.validation import _all_keys
+    from guidepipe.validation import all_keys
 
     choices = [o for o in overrides if "=" in o and "." not in o.split("=", 1)[0] and not o.startswith("+")]
     try:
         cfg = hydra_compose("config", overrides=[f"stage={stage}", *choices])
     except Exception:  # a bad group choice: no suggestion rather than a second error
         return None
-    known = [k for k in _all_keys(OmegaConf.to_container(cfg, resolve=False)) if not k.startswith("hydra")]
+    known = [k for k in all_keys(OmegaConf.to_container(cfg, resolve=False)) if not k.startswith("hydra")]
     alike = [k for k in known if k.count(".") == key.count(".")]  # same depth
     near = difflib.get_close_matches(key, alike, n=1)
     return near[0] if near else None

@@ -350,7 +350,7 @@ def check_known_keys(cfg: DictConfig) -> None:
     if not found:
         return
     stage = OmegaConf.select(cfg, "stage", default="STAGE")
-    known = _all_keys(OmegaConf.to_container(cfg, resolve=False))
+    known = all_keys(OmegaConf.to_container(cfg, resolve=False))
     parts = []
     for key in found:
         alike = [k for k in known if k not in found and k.count(".") == key.count(".")]  # same depth
@@ -364,13 +364,13 @@ def check_known_keys(cfg: DictConfig) -> None:
     )
 
 
-def _all_keys(node: Any, prefix: str = "") -> list[str]:
+def all_keys(node: Any, prefix: str = "") -> list[str]:
     if not isinstance(node, dict):
         return []
     keys = []
     for k, v in node.items():
         keys.append(f"{prefix}{k}")
-        keys += _all_keys(v, f"{prefix}{k}.")
+        keys += all_keys(v, f"{prefix}{k}.")
     return keys
 
 

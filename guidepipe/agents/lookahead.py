@@ -21,7 +21,8 @@ reached, ``COLLISION_COST`` when the human collides. Besides every move followed
 axis move is also tried held for ``hold`` steps before the policy takes over: where the policy keeps
 dragging the human into an obstacle's corner, every continuation by the policy fails, and a held move
 is what walks the human around it. Moves scoring within ``margin`` of the best are sampled by the
-policy (the default 0: the best move, the policy breaking ties). ``search="veto"`` keeps only the collision rates (the first version; README compares them).
+policy (the default 0: the best move, the policy breaking ties). ``search="veto"`` keeps only the
+collision rates (the first version; README compares them).
 
 A game where the policy dithers proposes nothing risky and so is never searched; with ``stall`` > 0
 (progress search only) a game whose human made less than ``stall_progress`` route units of progress

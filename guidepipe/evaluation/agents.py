@@ -109,8 +109,8 @@ def same_data_checkpoints(cfg: DictConfig, name: str, limit: int = 3) -> list[st
     from guidepipe.stages.train import TRAIN_SECTIONS, checkpoint_dir
     from guidepipe.stages.variants import with_model
 
-    folder = checkpoint_dir(with_model(cfg, name))
-    ours = OmegaConf.to_container(with_model(cfg, name), resolve=True)
+    wanted = with_model(cfg, name)
+    folder, ours = checkpoint_dir(wanted), OmegaConf.to_container(wanted, resolve=True)
     data_sections = [s for s in TRAIN_SECTIONS if s not in ("model", "train")]
     found = []
     for best in sorted(folder.parent.glob(f"{folder.name.rsplit('-', 1)[0]}-*/best.pt")):

@@ -189,9 +189,7 @@ def _training_sections(cfg: DictConfig, tmp: Path, plots, learned: dict | None =
                 r.get("dataset", "?"),
                 r["repr"],
                 r["model"]["filter"],
-                "-"
-                if r["model"]["filter"] == "none"
-                else str(r["model"]["critic_width"]),  # BC has no critic
+                _critic_width(r["model"]),
                 str(len(r["history"])),
                 f"{100 * max(h['train_acc'] for h in r['history']):.1f}",
                 f"{100 * max(h['val_acc'] for h in r['history']):.1f}",
@@ -201,6 +199,10 @@ def _training_sections(cfg: DictConfig, tmp: Path, plots, learned: dict | None =
         ]
         sections.append(("Training runs", "table", (header, body)))
     return sections
+
+
+def _critic_width(model: dict) -> str:
+    return "-" if model["filter"] == "none" else str(model["critic_width"])  # BC has no critic
 
 
 def _representation_sections(cfg: DictConfig) -> list:
