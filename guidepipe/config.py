@@ -7,10 +7,11 @@ is validated against these classes. Helpers turn sections into the simulator's f
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING
+from omegaconf import MISSING, OmegaConf
 
 
 @dataclass
@@ -227,6 +228,9 @@ class GuidepipeConfig:
 def register_configs() -> None:
     cs = ConfigStore.instance()
     cs.store(name="guidepipe_schema", node=GuidepipeConfig)
+    # ${pid:} in conf/config.yaml's run dir: two runs started in the same second get their own dirs
+    if not OmegaConf.has_resolver("pid"):
+        OmegaConf.register_new_resolver("pid", lambda: os.getpid())
 
 
 def env_params(env: EnvConfig, human: HumanConfig):

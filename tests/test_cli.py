@@ -101,3 +101,13 @@ def test_all_says_that_it_trains_pipeline_models_whatever_model_is_chosen(monkey
     monkeypatch.setattr(keys, "hydra_overrides", lambda: ["stage=all", "model.hidden=[64]"])
     all_stages._note_model_choice()
     assert capsys.readouterr().out == ""
+
+
+def test_runs_started_together_get_their_own_run_dirs(tmp_path):
+    """Two runs in the same second once shared a run dir, and one copied the other's checkpoint."""
+    args = ["evaluate", "agent=baseline", "evaluate.suites=[0]", "evaluate.games=2", "evaluate.gifs=0"]
+    cmd = [sys.executable, "-m", "guidepipe.cli", *args, f"paths.root={tmp_path}", "tracking=none"]
+    runs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE) for _ in range(2)]
+    assert all(run.wait(timeout=120) == 0 for run in runs)
+    dirs = sorted(p.name for p in (tmp_path / "outputs" / "runs" / "evaluate").iterdir())
+    assert len(dirs) == 2 and {d.rsplit("-", 1)[1] for d in dirs} == {str(run.pid) for run in runs}
