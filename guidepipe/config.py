@@ -165,6 +165,9 @@ class EvaluateConfig:
     seed: int = 12345
     gifs: int = 1
     reuse: bool = True  # reuse results of the same agents, checkpoints, env and suites
+    # learned agents play once per checkpoint trained with each of these train.seed values, and
+    # each agent's mean over them is reported (guidepipe/evaluation/seeds.py); empty: train.seed's
+    train_seeds: list[int] = field(default_factory=list)
 
 
 @dataclass

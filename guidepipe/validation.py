@@ -261,6 +261,13 @@ RULES: tuple[Rule, ...] = (
     every_entry("evaluate.suites", 0, "obstacle counts, one suite each", non_empty=True),
     at_least("evaluate.seed", 0, integer=True),
     at_least("evaluate.gifs", 0, integer=True),
+    every_entry("evaluate.train_seeds", 0, "train.seed values; [] plays train.seed's checkpoint"),
+    Rule(
+        "evaluate.train_seeds",
+        lambda v, _: len(set(v)) == len(v),
+        "a list without repeats (each seed's checkpoint plays once)",
+        choice=True,
+    ),
 )
 
 

@@ -43,6 +43,26 @@ def test_guidepipe_all_runs_end_to_end_and_reuses_its_outputs(tmp_path):
     assert "reus" in out.lower() or "skip" in out.lower()
     assert "epoch   1/" not in second.stdout  # nothing retrained
 
+    seeded = guidepipe(*args, "evaluate.train_seeds=[0,1]")  # seed 0 is the default: trained above
+    assert seeded.returncode == 0, seeded.stderr[-3000:]
+    assert seeded.stdout.count("epoch   1/") == 2  # bc and afbc-128 with train.seed=1, nothing else
+    assert len(list((tmp_path / "outputs" / "checkpoints").glob("*/best.pt"))) == 4
+    latest = json.loads((tmp_path / "outputs" / "evaluate" / "latest.json").read_text())
+    results = json.loads((Path(latest["run_dir"]) / "results.json").read_text())
+    assert {r["agent"] for r in results["rows"]} == {
+        "baseline", "oracle", "bc@seed0", "bc@seed1", "afbc-128@seed0", "afbc-128@seed1"
+    }  # fmt: skip
+    means = {(r["agent"], r["suite"]): r for r in results["seed_summary"]}
+    assert means["afbc-128", "1-obs"]["n_seeds"] == 2 and "diff_vs_bc" in means["afbc-128", "1-obs"]
+    import mlflow
+
+    client = mlflow.MlflowClient(tracking_uri=f"sqlite:///{tmp_path / 'outputs' / 'mlflow.db'}")
+    (experiment,) = [e for e in client.search_experiments() if e.name == "guidepipe"]
+    evaluations = client.search_runs([experiment.experiment_id], "tags.stage = 'evaluate'")
+    metrics = evaluations[0].data.metrics  # the newest first
+    assert metrics["bc.1-obs.n_seeds"] == 2 and "afbc-128.seed1.1-obs.success_rate" in metrics
+    assert metrics["bc.1-obs.success_rate"] == pytest.approx(means["bc", "1-obs"]["success_rate"])
+
     planned = guidepipe(
         "evaluate", "experiment=smoke", f"paths.root={tmp_path}", "collect.games=8", "evaluate.games=10",
         "agent.agents=[bc,bc+plan,afbc-128+plan]", "agent.plan.horizon=4", "agent.plan.rollouts=2",

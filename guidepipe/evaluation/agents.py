@@ -10,6 +10,7 @@ from omegaconf import DictConfig, OmegaConf
 from guidepipe.agents.baseline import BaselineAgent
 from guidepipe.env.params import EnvParams
 from guidepipe.errors import GuidepipeError
+from guidepipe.evaluation.seeds import tagged, with_train_seed
 
 LEARNED_PREFIXES = ("bc", "afbc")
 
@@ -40,9 +41,11 @@ def checkpoint_for(cfg: DictConfig, name: str) -> Path | None:
 
 def build_agents(cfg: DictConfig, params: EnvParams) -> dict:
     """Agents by name, in the configured order. Learned agents without a checkpoint are skipped
-    with a note naming the command that trains them, unless given explicitly."""
+    with a note naming the command that trains them, unless given explicitly. With
+    ``evaluate.train_seeds`` a learned agent is built once per seed's checkpoint, as ``bc@seed1``."""
     from guidepipe.stages.variants import split_name
 
+    train_seeds = [int(s) for s in cfg.evaluate.get("train_seeds") or []]
     agents = {}
     for name in cfg.agent.agents:
         base, planned = split_name(name)
@@ -50,39 +53,19 @@ def build_agents(cfg: DictConfig, params: EnvParams) -> dict:
             agents[name] = BaselineAgent()
         elif name == "oracle":
             agents[name] = build_oracle(params, seed=cfg.evaluate.seed)
-        elif base.split("-")[0] in LEARNED_PREFIXES or base in cfg.agent.checkpoints:
-            path = checkpoint_for(cfg, base)
-            if path is None or not path.exists():
-                if base in cfg.agent.checkpoints:
-                    raise GuidepipeError(
-                        f"agent.checkpoints.{base} points to {path}, which does not exist; give the path "
-                        "of a best.pt written by `guidepipe train` (outputs/checkpoints/*/best.pt)."
-                    )
-                others = same_data_checkpoints(cfg, base)
-                elsewhere = (
-                    f" Trained on this data with other settings: {'; '.join(others)}; add those overrides "
-                    f"to this command to evaluate it, or name it with +agent.checkpoints.{base}=PATH."
-                    if others
-                    else ""
-                )
-                print(
-                    f"note: no checkpoint for agent '{name}' on this dataset with these settings; skipped "
-                    f"(train it with: {_train_command(cfg, base)}).{elsewhere}"
-                )
-                continue
-            from guidepipe.agents.learned import LearnedAgent
-
-            agent = LearnedAgent.from_checkpoint(
-                path,
-                params,
-                device=cfg.train.device,
-                greedy=cfg.agent.greedy,
-                temperature=cfg.agent.temperature,
-                loop_breaking=cfg.agent.loop_breaking,
-                seed=cfg.evaluate.seed,
-            )
-            agent.name = base
-            agents[name] = _with_lookahead(agent, cfg, params) if planned else agent
+        elif base in cfg.agent.checkpoints:  # a named checkpoint: played as given, whatever the seeds
+            agents[name] = _learned_agent(cfg, params, name, base, planned)
+        elif base.split("-")[0] in LEARNED_PREFIXES:
+            missing = []
+            for seed in train_seeds or [None]:
+                seeded = cfg if seed is None else with_train_seed(cfg, seed)
+                path = checkpoint_for(seeded, base)
+                if path is None or not path.exists():
+                    missing.append(seed)
+                    continue
+                agents[tagged(name, seed)] = _learned_agent(seeded, params, name, base, planned)
+            if missing:
+                _note_missing(cfg, name, base, missing)
         else:
             raise GuidepipeError(
                 f"agent.agents names '{name}', which is not an agent: use baseline, oracle, bc, "
@@ -96,6 +79,54 @@ def build_agents(cfg: DictConfig, params: EnvParams) -> dict:
             "or add baseline to agent.agents."
         )
     return agents
+
+
+def _learned_agent(cfg: DictConfig, params: EnvParams, name: str, base: str, planned: bool):
+    """The learned agent ``name`` from the checkpoint this config names (with lookahead if planned)."""
+    from guidepipe.agents.learned import LearnedAgent
+
+    path = checkpoint_for(cfg, base)
+    if path is None or not path.exists():
+        raise GuidepipeError(
+            f"agent.checkpoints.{base} points to {path}, which does not exist; give the path "
+            "of a best.pt written by `guidepipe train` (outputs/checkpoints/*/best.pt)."
+        )
+    agent = LearnedAgent.from_checkpoint(
+        path,
+        params,
+        device=cfg.train.device,
+        greedy=cfg.agent.greedy,
+        temperature=cfg.agent.temperature,
+        loop_breaking=cfg.agent.loop_breaking,
+        seed=cfg.evaluate.seed,
+    )
+    agent.name = base
+    return _with_lookahead(agent, cfg, params) if planned else agent
+
+
+def _note_missing(cfg: DictConfig, name: str, base: str, seeds: list[int | None]) -> None:
+    """One note for a learned agent without a checkpoint (for some of evaluate.train_seeds)."""
+    if seeds == [None]:
+        others = same_data_checkpoints(cfg, base)
+        elsewhere = (
+            f" Trained on this data with other settings: {'; '.join(others)}; add those overrides "
+            f"to this command to evaluate it, or name it with +agent.checkpoints.{base}=PATH."
+            if others
+            else ""
+        )
+        print(
+            f"note: no checkpoint for agent '{name}' on this dataset with these settings; skipped "
+            f"(train it with: {_train_command(cfg, base)}).{elsewhere}"
+        )
+        return
+    command = shlex.split(_train_command(with_train_seed(cfg, seeds[0]), base))
+    command = [t for t in command if not t.startswith("train.seed=")]
+    listed = ",".join(str(s) for s in seeds)
+    command = [*command[:2], *(["-m"] if len(seeds) > 1 else []), *command[2:], f"train.seed={listed}"]
+    print(
+        f"note: no checkpoint for agent '{name}' with train.seed {listed} (evaluate.train_seeds) on "
+        f"this dataset with these settings; those seeds are skipped (train them with: {shlex.join(command)})."
+    )
 
 
 def same_data_checkpoints(cfg: DictConfig, name: str, limit: int = 3) -> list[str]:

@@ -25,11 +25,17 @@ def paired_difference(a: np.ndarray, b: np.ndarray, z: float = Z95) -> tuple[flo
     interval for paired proportions (method 10: Wilson intervals plus the phi correlation)."""
     a = np.asarray(a, dtype=bool)
     b = np.asarray(b, dtype=bool)
-    n = a.size
-    if n == 0:
-        return (0.0, -1.0, 1.0)
     both, only_a, only_b = int(np.sum(a & b)), int(np.sum(a & ~b)), int(np.sum(~a & b))
-    neither = n - both - only_a - only_b
+    return paired_difference_of_counts(both, only_a, only_b, a.size - both - only_a - only_b, z)
+
+
+def paired_difference_of_counts(
+    both: float, only_a: float, only_b: float, neither: float, z: float = Z95
+) -> tuple[float, float, float]:
+    """``paired_difference`` from the 2x2 table of outcomes (counts may be averages over tables)."""
+    n = both + only_a + only_b + neither
+    if n <= 0:
+        return (0.0, -1.0, 1.0)
     p1, p2 = (both + only_a) / n, (both + only_b) / n
     l1, u1 = wilson_interval(both + only_a, n, z)
     l2, u2 = wilson_interval(both + only_b, n, z)
@@ -57,3 +63,50 @@ def is_policy_loop(
     _, counts = np.unique(joint, axis=0, return_counts=True)
     top = np.sort(counts)[::-1][:max_states]
     return bool(top.sum() >= coverage * window and np.sum(top >= 2) >= 2)
+
+
+def seed_bootstrap(
+    a: np.ndarray, b: np.ndarray | None = None, draws: int = 2000, seed: int = 0
+) -> tuple[float, float, float]:
+    """Mean success of ``a`` (training seeds x games), or ``mean(a) - mean(b)`` for ``b`` (its own
+    seeds x the same games), with a 95% percentile interval from resampling both factors.
+
+    Games are resampled once per draw and shared by ``a`` and ``b`` (they played the same games);
+    each agent's training seeds are resampled on their own (independent training runs). This is
+    Owen's pigeonhole bootstrap for crossed factors (2007), slightly conservative. With one seed
+    each it is a paired bootstrap over games. The interval is widened, where narrower, to the
+    Wilson interval of the mean over the games (``b`` given: Newcombe's paired interval of the
+    averaged 2x2 table), the interval one checkpoint of that rate would get. Deterministic:
+    ``seed`` fixes the draws.
+    """
+    a = np.atleast_2d(np.asarray(a, dtype=float))
+    games = a.shape[1]
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(0, games, size=(draws, games))
+    draw_a = _resampled_means(a, picks, rng)
+    estimate = float(a.mean())
+    if b is not None:
+        b = np.atleast_2d(np.asarray(b, dtype=float))
+        if b.shape[1] != games:
+            raise ValueError(f"a and b must have played the same games ({games} and {b.shape[1]})")
+        draw_a = draw_a - _resampled_means(b, picks, rng)
+        estimate -= float(b.mean())
+    low, high = np.quantile(draw_a, [0.025, 0.975])
+    if b is None:
+        floor = wilson_interval(estimate * games, games)
+    else:  # Newcombe's interval of the 2x2 table averaged over every pairing of a's and b's seeds
+        both, only_a = (a @ b.T).mean(), (a @ (1 - b).T).mean()
+        only_b, neither = ((1 - a) @ b.T).mean(), ((1 - a) @ (1 - b).T).mean()
+        floor = paired_difference_of_counts(both, only_a, only_b, neither)[1:]
+    # never narrower than one seed's interval over the same games: the bootstrap of a few seeds
+    # and games that all agree would claim certainty it does not have
+    return (estimate, min(float(low), floor[0]), max(float(high), floor[1]))
+
+
+def _resampled_means(m: np.ndarray, picks: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Per draw: the mean of ``m`` over resampled rows (seeds) and the columns ``picks`` names."""
+    draws, seeds = picks.shape[0], m.shape[0]
+    counts = np.zeros((draws, seeds))
+    np.add.at(counts, (np.arange(draws)[:, None], rng.integers(0, seeds, size=(draws, seeds))), 1.0)
+    per_game = counts @ m / seeds  # (draws, games): each game's mean over the resampled seeds
+    return np.take_along_axis(per_game, picks, axis=1).mean(axis=1)

@@ -19,9 +19,11 @@ def rate_cell(row: dict | None) -> str:
     """'86.0 [80.5, 90.1] n=200', or a dash when the agent did not play that suite."""
     if row is None:
         return "-"
+    seeds = row.get("n_seeds") or 1
     return (
         f"{100 * row['success_rate']:.1f} [{100 * row['success_ci_low']:.1f}, "
         f"{100 * row['success_ci_high']:.1f}] n={row['games']}"
+        + (f" x {seeds} seeds" if seeds > 1 else "")  # a mean over training seeds (seed_summary)
     )
 
 
@@ -93,6 +95,39 @@ def full_table(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
                 _lookahead(r),
             ]
         )
+    return header, body
+
+
+def seeds_table(summary: list[dict]) -> tuple[list[str], list[list[str]]]:
+    """Each learned agent's mean over its training seeds, the seeds' own rates, and the paired
+    differences of the means (intervals over games and seeds)."""
+    header = [
+        "agent",
+        "suite",
+        "mean success % [95% CI] n",
+        "per training seed %",
+        "vs baseline (pp) [95% CI]",
+        "AFBC vs BC (pp) [95% CI]",
+        "lookahead vs none (pp) [95% CI]",
+    ]
+    body = [
+        [
+            r["agent"],
+            r["suite"],
+            rate_cell(r),
+            ", ".join(
+                f"{seed}: {100 * float(rate):.1f}"
+                for seed, rate in zip(
+                    r["train_seeds"].split(","), r["seed_success_rates"].split(","), strict=True
+                )
+            ),
+            _paired(r, "diff_vs_baseline", "diff_ci_low", "diff_ci_high"),
+            _paired(r, "diff_vs_bc", "diff_vs_bc_ci_low", "diff_vs_bc_ci_high"),
+            _paired(r, "diff_vs_plain", "diff_vs_plain_ci_low", "diff_vs_plain_ci_high"),
+        ]
+        for r in summary
+        if r.get("train_seeds")  # learned agents; baseline and oracle are in the tables above
+    ]
     return header, body
 
 

@@ -16,14 +16,24 @@ from pathlib import Path
 from omegaconf import DictConfig, open_dict
 
 from guidepipe.data import keys
+from guidepipe.evaluation.seeds import with_train_seed
 from guidepipe.files import atomic_write_text, run_dir
 from guidepipe.stages import collect, evaluate, preprocess, report, train
 from guidepipe.stages.variants import with_model, with_repr
 
 
 def _train_all(cfg: DictConfig, tracker) -> dict[str, dict]:
+    """Every model of pipeline.models, at each of evaluate.train_seeds when it names seeds (the
+    result of the first seed is returned for each model)."""
     preprocess.run(cfg, tracker)
-    return {name: train.run(with_model(cfg, name), tracker) for name in cfg.pipeline.models}
+    seeds = list(cfg.evaluate.get("train_seeds") or [])
+    configs = [with_train_seed(cfg, s) for s in seeds] or [cfg]
+    trained = {}
+    for seeded in configs:
+        for name in cfg.pipeline.models:
+            fit = train.run(with_model(seeded, name), tracker)
+            trained.setdefault(name, fit)
+    return trained
 
 
 def _evaluate(cfg: DictConfig, tracker, agents: list[str], out: Path) -> dict:
@@ -57,7 +67,9 @@ def _compare_representations(cfg: DictConfig, tracker, out: Path) -> None:
         trained = _train_all(variant, tracker)
         result = _evaluate(variant, tracker, ["baseline", *cfg.pipeline.models], out / f"repr-{repr_name}")
         for name, fit in trained.items():
-            success = {r["suite"]: r for r in result["results"] if r["agent"] == name}
+            # over evaluate.train_seeds when set: the mean over seeds
+            played = result.get("seed_summary") or result["results"]
+            success = {r["suite"]: r for r in played if r["agent"] == name}
             rows.append(
                 {"repr": repr_name, "agent": name, "val_acc": fit["best_val_acc"], "success": success}
             )

@@ -17,8 +17,9 @@ from guidepipe.env.human import COLLISION_CAUSES
 from guidepipe.evaluation.agents import build_agents, checkpoint_for
 from guidepipe.evaluation.metrics import format_rate, is_missing, loop_flags, summarize
 from guidepipe.evaluation.rollout import make_suite, play
+from guidepipe.evaluation.seeds import SEED_TAG, partners, split_seed, summary_rows, with_train_seed
 from guidepipe.files import atomic_write_text, run_dir
-from guidepipe.stages.variants import PLAN_SUFFIX, split_name
+from guidepipe.stages.variants import split_name
 
 PAIRED_KEYS = ("diff_vs_baseline", "diff_vs_bc", "diff_vs_plain")  # logged to MLflow where present
 LOOKAHEAD_KEYS = ("lookahead_searched_rate", "lookahead_replaced_rate")  # agents with lookahead only
@@ -36,42 +37,37 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
                 "suites": str(list(cfg.evaluate.suites)),
                 "games": cfg.evaluate.games,
                 "seed": cfg.evaluate.seed,
+                "train_seeds": ",".join(map(str, _train_seeds(cfg))) or str(cfg.train.seed),
             }
         )
         cached = _cached_rows(cache) if cfg.evaluate.reuse else None
         if cached is not None:
             shutil.copytree(cache, out, dirs_exist_ok=True)
-            rows = cached
             print(
                 f"evaluate: reusing {cache} (same agents, checkpoints, env and suites; evaluate.reuse=false replays)"
             )
-            for row in rows:
-                _print_row(row)
         else:
             _play_suites(cfg, params, agents, out)
             _store(out, cache)
-            rows = json.loads((out / "results.json").read_text())["rows"]  # the same rows as a reuse gives
+        # the same rows whether played or reused
+        results = json.loads((out / "results.json").read_text())
+        rows, summary = results["rows"], results.get("seed_summary", [])
+        if cached is not None:
+            for row in rows:
+                _print_row(row)
+            for row in summary:
+                _print_summary(row)
         table = pd.DataFrame(rows)
         for row in rows:
-            prefix = f"{row['agent'].replace('+', '_')}.{row['suite']}"  # MLflow names take no '+'
+            tracker.log_metrics(_row_metrics(_metric_prefix(row["agent"], row["suite"]), row))
+        for row in summary:  # over training seeds: under the agent's own name, with n_seeds
+            prefix = _metric_prefix(row["agent"], row["suite"])
             tracker.log_metrics(
-                {
-                    f"{prefix}.success_rate": row["success_rate"],
-                    f"{prefix}.success_ci_low": row["success_ci_low"],
-                    f"{prefix}.success_ci_high": row["success_ci_high"],
-                    f"{prefix}.human_collision_rate": row["human_collision_rate"],
-                    **{
-                        f"{prefix}.collision_{n}_rate": row[f"collision_{n}_rate"]
-                        for n in COLLISION_CAUSES.values()
-                    },
-                    f"{prefix}.loop_rate": row["loop_rate"],
-                    **{
-                        f"{prefix}.{key}": row[key]
-                        for key in (*PAIRED_KEYS, *LOOKAHEAD_KEYS)
-                        if not is_missing(row.get(key))
-                    },
-                }
+                _row_metrics(prefix, row, summary=True) | {f"{prefix}.n_seeds": row["n_seeds"]}
             )
+        if summary:
+            tracker.log_table(pd.DataFrame(summary), "seed_summary_table.json")
+            tracker.log_artifact(str(out / "seed_summary.csv"))
         tracker.log_table(table, "results_table.json")
         tracker.log_artifact(str(out / "results.csv"))
         tracker.log_artifact(str(out / "results.json"))
@@ -79,26 +75,36 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
             tracker.log_artifact(str(out / "gifs"), artifact_path="gifs")
     latest = Path(cfg.paths.root) / cfg.paths.outputs / "evaluate" / "latest.json"
     atomic_write_text(latest, json.dumps({"run_dir": str(out.resolve())}))
-    return {"run_dir": str(out), "results": rows}
+    return {"run_dir": str(out), "results": rows, "seed_summary": summary}
+
+
+def _row_metrics(prefix: str, row: dict, summary: bool = False) -> dict:
+    """A results row as MLflow metrics under ``prefix``; a seed summary row has no collision causes."""
+    keys = ["success_rate", "success_ci_low", "success_ci_high", "human_collision_rate", "loop_rate"]
+    if not summary:
+        keys += [f"collision_{n}_rate" for n in COLLISION_CAUSES.values()]
+    keys += [k for k in (*PAIRED_KEYS, *LOOKAHEAD_KEYS) if not is_missing(row.get(k))]
+    return {f"{prefix}.{key}": row[key] for key in keys if key in row}
 
 
 def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]:
     """Every agent on every suite (the same games, the same human noise); writes results and GIFs."""
-    rows, examples = [], {}
+    rows, examples, outcomes = [], {}, {}
     for k in cfg.evaluate.suites:
         suite = make_suite(params, int(k), int(cfg.evaluate.games), int(cfg.evaluate.seed))
         rollouts = {name: play(agent, suite) for name, agent in agents.items()}
         reference = rollouts.get("baseline")
         for name, rollout in rollouts.items():
-            base, planned = split_name(name)
             # AFBC against BC on the same games (with lookahead, against BC with lookahead), and an
-            # agent with lookahead against the same policy without it, when those played
-            paired_bc = (
-                rollouts.get("bc" + PLAN_SUFFIX if planned else "bc") if base.startswith("afbc") else None
-            )
-            plain = rollouts.get(base) if planned else None
+            # agent with lookahead against the same policy without it, when those played (same seed)
+            bc, plain = partners(name)
             row = summarize(
-                name, suite.name, rollout, reference if name != "baseline" else None, paired_bc, plain
+                name,
+                suite.name,
+                rollout,
+                reference if name != "baseline" else None,
+                rollouts.get(bc) if bc else None,
+                rollouts.get(plain) if plain else None,
             )
             row["n_obstacles"] = int(k)
             # an agent with lookahead: how often it searched and replaced moves (this suite, until its next reset)
@@ -106,10 +112,35 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
                 row.update(agents[name].statistics())
             rows.append(row)
             examples[(name, suite.name)] = (suite, rollout, loop_flags(rollout))
+            outcomes[(name, suite.name)] = rollout.success
             _print_row(row)
-    _write_results(out, cfg, pd.DataFrame(rows), _learned_sources(agents))
+    summary = summary_rows(rows, outcomes) if _train_seeds(cfg) else []
+    for row in summary:
+        _print_summary(row)
+    _write_results(out, cfg, pd.DataFrame(rows), _learned_sources(agents), summary)
     _write_gifs(out / "gifs", examples, int(cfg.evaluate.gifs))
     return rows
+
+
+def _train_seeds(cfg: DictConfig) -> list[int]:
+    return [int(s) for s in cfg.evaluate.get("train_seeds") or []]
+
+
+def _metric_prefix(agent: str, suite: str) -> str:
+    """``afbc-256+plan@seed1``, ``1-obs`` -> ``afbc-256_plan.seed1.1-obs`` (MLflow names take no '+' or '@')."""
+    return f"{agent.replace('+', '_').replace(SEED_TAG, '.seed')}.{suite}"
+
+
+def _print_summary(row: dict) -> None:
+    """'   bc  1-obs: mean of 3 training seeds 92.3% [88.0, 95.5] (n=200 x 3)  seeds 91.5 92.0 93.5  vs bc ...'"""
+    if row["n_seeds"] < 2 and not row["train_seeds"]:
+        return  # baseline, oracle: their row above says it all
+    seeds = " ".join(f"{100 * float(r):.1f}" for r in row["seed_success_rates"].split(","))
+    print(
+        f"{row['agent']:>13} {row['suite']:>6}: mean of {row['n_seeds']} training seeds "
+        f"{100 * row['success_rate']:.1f}% [{100 * row['success_ci_low']:.1f}, {100 * row['success_ci_high']:.1f}] "
+        f"(n={row['games']} x {row['n_seeds']})  seeds {seeds}{_vs(row, 'bc')}{_vs(row, 'plain')}"
+    )
 
 
 def _causes(row: dict) -> str:
@@ -157,19 +188,23 @@ def _cache_dir(cfg: DictConfig, agents: dict) -> Path:
     bytes of every learned agent's checkpoint (so a retrained agent is played again)."""
     sections = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("env", "human")}
     sections["evaluate"] = {k: v for k, v in OmegaConf.to_container(cfg.evaluate).items() if k != "reuse"}
+    if not sections["evaluate"].get("train_seeds"):
+        sections["evaluate"].pop("train_seeds", None)  # results from before the key existed stay valid
     sections["agent"] = {
         "names": list(agents),
         "greedy": cfg.agent.greedy,
         "temperature": cfg.agent.temperature,
         "loop_breaking": cfg.agent.loop_breaking,
     }
-    if any(split_name(name)[1] for name in agents):
+    if any(split_name(split_seed(name)[0])[1] for name in agents):
         # results 2: rows with lookahead carry diff_vs_plain; 3: and lookahead_searched/replaced_rate
         sections["agent"]["plan"] = OmegaConf.to_container(cfg.agent.plan) | {"results": 3}
     sections["results_version"] = RESULTS_VERSION  # results made before a new column are played again
     sections["checkpoints"] = {}
     for name in agents:
-        path = checkpoint_for(cfg, name) if name not in ("baseline", "oracle") else None
+        base, seed = split_seed(name)
+        seeded = cfg if seed is None else with_train_seed(cfg, seed)
+        path = checkpoint_for(seeded, base) if name not in ("baseline", "oracle") else None
         if path is not None and path.exists():
             sections["checkpoints"][name] = hashlib.sha256(path.read_bytes()).hexdigest()
     return Path(cfg.paths.root) / cfg.paths.outputs / "evaluate" / "cache" / digest(sections)
@@ -193,8 +228,9 @@ def _cached_rows(cache: Path) -> list[dict] | None:
 def _store(out: Path, cache: Path) -> None:
     """Copy this run's results into the cache atomically (a cache entry that exists is complete)."""
     with atomic_dir(cache) as tmp:
-        for name in ("results.csv", "results.json"):
-            shutil.copy2(out / name, tmp / name)
+        for name in ("results.csv", "results.json", "seed_summary.csv"):
+            if (out / name).exists():
+                shutil.copy2(out / name, tmp / name)
         if (out / "gifs").exists():
             shutil.copytree(out / "gifs", tmp / "gifs")
 
@@ -204,7 +240,11 @@ def _learned_sources(agents: dict) -> dict:
     return {name: agent.source for name, agent in agents.items() if getattr(agent, "source", None)}
 
 
-def _write_results(out: Path, cfg: DictConfig, table: pd.DataFrame, sources: dict) -> None:
+def _write_results(
+    out: Path, cfg: DictConfig, table: pd.DataFrame, sources: dict, summary: list[dict]
+) -> None:
+    """results.csv and results.json; with evaluate.train_seeds also seed_summary.csv (the mean over
+    seeds per agent and suite), which results.json holds as ``seed_summary``."""
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "results.csv", table.to_csv(index=False))
     payload = {
@@ -215,6 +255,11 @@ def _write_results(out: Path, cfg: DictConfig, table: pd.DataFrame, sources: dic
         "learned_agents": sources,
         "rows": json.loads(table.to_json(orient="records")),
     }
+    if summary:
+        frame = pd.DataFrame(summary)
+        atomic_write_text(out / "seed_summary.csv", frame.to_csv(index=False))
+        payload["train_seeds"] = _train_seeds(cfg)
+        payload["seed_summary"] = json.loads(frame.to_json(orient="records"))
     atomic_write_text(out / "results.json", json.dumps(payload, indent=2))
     print(f"results: {out / 'results.csv'}")
 

@@ -117,12 +117,20 @@ def run(cfg: DictConfig, tracker) -> dict:
 
 def _write_report(cfg: DictConfig, tmp: Path, results: dict, results_path: Path, plots) -> None:
     rows = results["rows"]
+    summary = results.get("seed_summary") or []
+    headline = summary or rows  # over training seeds, when evaluate.train_seeds named them
     (tmp / "figures").mkdir()
-    sections = [
-        ("Table 1: success rate (%), the paper beside ours", "table", tables.table1(rows)),
-        ("All agents and suites", "table", tables.full_table(rows)),
-    ]
-    plots.success_vs_obstacles(rows, tmp / "figures" / "success_vs_obstacles.png")
+    sections = [("Table 1: success rate (%), the paper beside ours", "table", tables.table1(headline))]
+    if summary:
+        sections.append(
+            (
+                f"Learned agents over training seeds {', '.join(map(str, results.get('train_seeds', [])))}",
+                "table",
+                tables.seeds_table(summary),
+            )
+        )
+    sections.append(("All agents and suites", "table", tables.full_table(rows)))
+    plots.success_vs_obstacles(headline, tmp / "figures" / "success_vs_obstacles.png")
     sections.append(("Success against obstacle count", "image", "figures/success_vs_obstacles.png"))
     sections += _training_sections(cfg, tmp, plots, results.get("learned_agents"))
     sections += _representation_sections(cfg)
@@ -132,6 +140,12 @@ def _write_report(cfg: DictConfig, tmp: Path, results: dict, results_path: Path,
         f"per suite, suite seed {results['seed']}; every agent played the same games with the same human "
         f"noise. Intervals are 95% Wilson intervals. Source: `{results_path}`."
     )
+    if summary:
+        intro += (
+            " Learned agents played once per training seed (`agent@seedS`); their means over seeds "
+            "have 95% intervals from resampling both games and seeds (pigeonhole bootstrap, never "
+            "narrower than the Wilson interval over the games)."
+        )
     learned = results.get("learned_agents") or {}
     datasets = sorted({source.get("dataset", "?") for source in learned.values()})
     if datasets:

@@ -1,0 +1,106 @@
+"""Learned agents over several training seeds (``evaluate.train_seeds``).
+
+One checkpoint per agent says little about AFBC against BC here: retraining with another
+``train.seed`` moves an agent by about as much as the filter does (README). With
+``evaluate.train_seeds=[0,1,2]`` every learned agent plays once per seed's checkpoint, as
+``bc@seed1``, and a summary row per agent and suite gives the mean over seeds, with intervals
+that count both the games and the training seeds as samples (``stats.seed_bootstrap``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf, open_dict
+
+from guidepipe.evaluation.metrics import is_missing
+from guidepipe.evaluation.stats import seed_bootstrap
+from guidepipe.stages.variants import PLAN_SUFFIX, split_name
+
+SEED_TAG = "@seed"
+MEAN_KEYS = ("human_collision_rate", "timeout_rate", "loop_rate", "robot_bumps_per_game")
+
+
+def tagged(name: str, seed: int | None) -> str:
+    """``bc`` and 1 -> ``bc@seed1``; no seed -> the name unchanged."""
+    return name if seed is None else f"{name}{SEED_TAG}{seed}"
+
+
+def split_seed(name: str) -> tuple[str, int | None]:
+    """``afbc-256+plan@seed2`` -> (``afbc-256+plan``, 2); an untagged name -> (name, None)."""
+    base, sep, seed = str(name).partition(SEED_TAG)
+    return (base, int(seed)) if sep and seed.isdigit() else (str(name), None)
+
+
+def with_train_seed(cfg: DictConfig, seed: int) -> DictConfig:
+    """A copy of ``cfg`` whose train.seed is ``seed`` (the checkpoint ``train train.seed=S`` made)."""
+    variant = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))
+    OmegaConf.set_struct(variant, True)
+    with open_dict(variant):
+        variant.train.seed = int(seed)
+    return variant
+
+
+def partners(name: str) -> tuple[str | None, str | None]:
+    """Names of the agents ``name`` is paired with on the same games: BC for an AFBC agent (BC with
+    lookahead for one with lookahead), and the same policy without lookahead; both of its seed."""
+    full, seed = split_seed(name)
+    base, planned = split_name(full)
+    bc = tagged("bc" + (PLAN_SUFFIX if planned else ""), seed) if base.startswith("afbc") else None
+    plain = tagged(base, seed) if planned else None
+    return bc, plain
+
+
+def summary_rows(rows: list[dict], outcomes: dict[tuple[str, str], np.ndarray]) -> list[dict]:
+    """One row per agent and suite: the mean over its training seeds.
+
+    ``rows`` are the per-checkpoint rows; ``outcomes[(name, suite)]`` each game's success. Agents
+    without seeds (baseline, oracle, a named checkpoint) keep their one row.
+    """
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for row in rows:
+        groups.setdefault((split_seed(row["agent"])[0], row["suite"]), []).append(row)
+    matrix = {
+        key: np.stack([outcomes[(r["agent"], key[1])] for r in members]) for key, members in groups.items()
+    }
+    summary = []
+    for (agent, suite), members in groups.items():
+        seeds = [split_seed(r["agent"])[1] for r in members]
+        success = matrix[(agent, suite)]
+        games = success.shape[1]
+        mean, low, high = seed_bootstrap(success)
+        row = {
+            "agent": agent,
+            "suite": suite,
+            "n_obstacles": members[0].get("n_obstacles"),
+            "games": games,
+            "n_seeds": len(members),
+            "train_seeds": ",".join(str(s) for s in seeds if s is not None),
+            "seed_success_rates": ",".join(f"{r['success_rate']:.4f}" for r in members),
+            "success_rate": mean,
+            "success_ci_low": low,
+            "success_ci_high": high,
+            **{k: float(np.mean([r[k] for r in members])) for k in MEAN_KEYS},
+            "mean_steps_to_success": _mean_present(r.get("mean_steps_to_success") for r in members),
+        }
+        bc, plain = partners(tagged(agent, seeds[0]))
+        compared = (
+            ("baseline", "diff_vs_baseline", "diff_ci_low", "diff_ci_high"),
+            (bc and split_seed(bc)[0], "diff_vs_bc", "diff_vs_bc_ci_low", "diff_vs_bc_ci_high"),
+            (
+                plain and split_seed(plain)[0],
+                "diff_vs_plain",
+                "diff_vs_plain_ci_low",
+                "diff_vs_plain_ci_high",
+            ),
+        )
+        for other, key, key_low, key_high in compared:
+            if other and other != agent and (other, suite) in matrix:
+                delta, d_low, d_high = seed_bootstrap(success, matrix[(other, suite)])
+                row.update({key: delta, key_low: d_low, key_high: d_high})
+        summary.append(row)
+    return summary
+
+
+def _mean_present(values) -> float:
+    present = [v for v in values if not is_missing(v)]
+    return float(np.mean(present)) if present else float("nan")
