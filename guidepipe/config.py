@@ -150,7 +150,9 @@ class TrainConfig:
     patience: int = 8
     seed: int = 0
     device: str = "auto"
-    threads: int = 0  # torch CPU threads for training; 0: every core this process may use
+    threads: int = (
+        0  # torch CPU threads for training; 0: OMP_NUM_THREADS if set, else every core this process may use
+    )
     resume: bool = False
     force: bool = False  # retrain even when outputs/checkpoints/<key>/best.pt exists for this config
     max_updates_per_epoch: int = 0  # 0: a full pass over the training set

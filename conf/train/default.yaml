@@ -7,7 +7,7 @@ weight_decay: 0.0
 patience: 8
 seed: ${seed}  # the top-level seed=N (0) unless set here
 device: auto
-threads: 0
+threads: 0  # torch threads; 0: OMP_NUM_THREADS if set, else every core (two runs side by side: OMP_NUM_THREADS=1 each)
 resume: false
 force: false
 max_updates_per_epoch: 0

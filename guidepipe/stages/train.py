@@ -161,13 +161,24 @@ def _train(cfg: DictConfig, tracker, dataset, run_dir: Path, stable: Path, force
     }  # fmt: skip
 
 
+def training_threads(configured: int) -> int:
+    """torch's thread count: ``train.threads``, else OMP_NUM_THREADS, else every core this process
+    may use. Fixed per run so results repeat; runs side by side each set OMP_NUM_THREADS=1 (two
+    trainings of two threads each on two cores ran 20 times slower)."""
+    from_env = os.environ.get("OMP_NUM_THREADS", "")
+    return (
+        configured
+        or (int(from_env) if from_env.isdigit() and int(from_env) > 0 else 0)
+        or len(os.sched_getaffinity(0))
+    )
+
+
 def _fit(cfg, dataset, run_dir: Path, stable: Path, resolved: dict, tracker, force: bool):
     import torch
 
     from guidepipe.algos.trainer import TrainData, Trainer
 
-    # a fixed thread count keeps results repeatable; 0 means every core we may use
-    torch.set_num_threads(int(cfg.train.threads) or len(os.sched_getaffinity(0)))
+    torch.set_num_threads(training_threads(int(cfg.train.threads)))
     meta = {
         "representation": dataset.meta.get("representation", {}),
         "config": resolved,
