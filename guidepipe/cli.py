@@ -140,8 +140,24 @@ def show_stage_help(stage: str, overrides: list[str]) -> None:
     print(f"guidepipe {stage}: {SUMMARIES[stage]}\n")
     sections = SECTIONS[stage] or [k for k in cfg if k != "stage"]
     print(OmegaConf.to_yaml({k: cfg[k] for k in sections}, resolve=False))
+    groups = group_options(sections)
+    if groups:
+        print("Config groups (pick one as group=option):")
+        print("\n".join(f"  {group}: {', '.join(options)}" for group, options in groups.items()) + "\n")
     example = next((k for k in sections if OmegaConf.is_dict(cfg[k])), sections[0])  # a section, not `seed`
     print("Override any key as key=value, e.g. " + f"`guidepipe {stage} {example}.<key>=<value>`.")
+
+
+def group_options(sections: list[str]) -> dict[str, list[str]]:
+    """The options of every config group among ``sections`` (conf/<group>/*.yaml) that offers a
+    choice, and experiment's."""
+    found = {}
+    for group in [*sections, "experiment"]:
+        folder = conf_dir() / group
+        options = sorted(p.stem for p in folder.glob("*.yaml")) if folder.is_dir() else []
+        if options and options != ["default"]:  # a group with one option offers no choice
+            found[group] = options
+    return found
 
 
 def run_stage(cfg) -> dict:

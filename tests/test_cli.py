@@ -23,6 +23,10 @@ def test_stage_help_shows_its_config():
     result = guidepipe("evaluate", "--help")
     assert result.returncode == 0
     assert "suites:" in result.stdout and "goal_radius: 37.5" in result.stdout
+    # the group options it can pick, read from conf/ (a group with only `default` is no choice)
+    assert "  human: epsilon_follow, hesitant, noisy, pulling" in result.stdout
+    assert "  experiment: " in result.stdout and "recordings" in result.stdout.split("  experiment: ")[1]
+    assert "  evaluate: default" not in result.stdout
 
 
 @pytest.mark.parametrize(
