@@ -30,7 +30,7 @@ hydra:
   run:
     dir: ${paths.root}/${paths.outputs}/runs/${stage}/${now:%Y-%m-%d_%H-%M-%S}-${pid:}  # pid: runs started in the same second must not share a dir (their checkpoints would mix)
   sweep:
-    dir: ${paths.root}/${paths.outputs}/multirun/${stage}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: ${paths.root}/${paths.outputs}/multirun/${stage}/${now:%Y-%m-%d_%H-%M-%S}-${pid:}  # the launching process's pid, cached (joblib's workers see the same dir)
     subdir: ${hydra.job.num}
   job:
     chdir: false

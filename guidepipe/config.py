@@ -233,9 +233,11 @@ class GuidepipeConfig:
 def register_configs() -> None:
     cs = ConfigStore.instance()
     cs.store(name="guidepipe_schema", node=GuidepipeConfig)
-    # ${pid:} in conf/config.yaml's run dir: two runs started in the same second get their own dirs
+    # ${pid:} in conf/config.yaml's run and sweep dirs: two runs started in the same second get their
+    # own dirs. Cached: Hydra copies the launching process's resolved values into each job's config,
+    # so a joblib worker resolves the sweep dir the parent run was written to (uncached, it did not)
     if not OmegaConf.has_resolver("pid"):
-        OmegaConf.register_new_resolver("pid", lambda: os.getpid())
+        OmegaConf.register_new_resolver("pid", lambda: os.getpid(), use_cache=True)
 
 
 def env_params(env: EnvConfig, human: HumanConfig):

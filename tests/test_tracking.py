@@ -108,13 +108,17 @@ hydra.main(config_path=sys.argv.pop(1), config_name="config", version_base="1.3"
 
 
 @pytest.mark.slow  # a Hydra multirun in a subprocess: about 15-20 s on this machine
-def test_multirun_gives_one_parent_with_a_child_per_job(tmp_path):
+@pytest.mark.parametrize("launcher", ["basic", "local"])  # local: joblib, jobs in other processes
+def test_multirun_gives_one_parent_with_a_child_per_job(tmp_path, launcher):
+    """The sweep dir carries the launching process's pid (two sweeps started in the same second get
+    their own); jobs in joblib's worker processes must still find the parent run written there."""
     script = tmp_path / "task.py"
     script.write_text(textwrap.dedent(TASK))
     args = [
         sys.executable, str(script), str(REPO / "conf"), "--multirun", "stage=train",
         "model.critic_width=128,256", f"paths.root={tmp_path}", f"paths.outputs={tmp_path}/outputs",
         "tracking.experiment=sweep", "hydra/hydra_logging=disabled", "hydra/job_logging=disabled",
+        f"hydra/launcher={launcher}",
     ]  # fmt: skip
     done = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr[-3000:]
@@ -127,6 +131,8 @@ def test_multirun_gives_one_parent_with_a_child_per_job(tmp_path):
     assert {r.data.tags["mlflow.parentRunId"] for r in children} == {parents[0].info.run_id}
     assert sorted(r.data.metrics["width"] for r in children) == [128, 256]
     assert parents[0].info.status == "FINISHED"
+    (parent_file,) = tmp_path.rglob("multirun/train/*/mlflow_parent.json")  # one sweep dir for all jobs
+    assert parent_file.parent.name.rsplit("-", 1)[1].isdigit()
 
 
 def _hydra_launcher(choice: str):
