@@ -187,3 +187,17 @@ def test_failed_first_training_leaves_no_empty_checkpoint_folder(compose_cfg, mo
     with pytest.raises(GuidepipeError, match="diverged"):
         train.run(cfg, NullTracker())
     assert not train.checkpoint_dir(cfg).exists()
+
+
+def test_training_threads_follow_the_config_then_omp_num_threads(monkeypatch):
+    import os
+
+    from guidepipe.stages.train import training_threads
+
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    assert training_threads(0) == 1  # runs side by side each set OMP_NUM_THREADS=1
+    assert training_threads(3) == 3  # train.threads wins
+    monkeypatch.delenv("OMP_NUM_THREADS")
+    assert training_threads(0) == len(os.sched_getaffinity(0))
+    monkeypatch.setenv("OMP_NUM_THREADS", "junk")
+    assert training_threads(0) == len(os.sched_getaffinity(0))
