@@ -65,6 +65,9 @@ def summary_rows(rows: list[dict], outcomes: dict[tuple[str, str], np.ndarray]) 
     summary = []
     for (agent, suite), members in groups.items():
         seeds = [split_seed(r["agent"])[1] for r in members]
+        if seeds == [None]:  # baseline, oracle, a named checkpoint: its own row, its own intervals
+            summary.append({**members[0], "n_seeds": 1, "train_seeds": "", "seed_success_rates": ""})
+            continue
         success = matrix[(agent, suite)]
         games = success.shape[1]
         mean, low, high = seed_bootstrap(success)

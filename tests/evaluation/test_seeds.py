@@ -83,6 +83,7 @@ def test_summary_rows_average_each_agent_over_its_seeds():
             "suite": suite,
             "n_obstacles": 1,
             "success_rate": float(won.mean()),
+            "success_ci_low": wilson_interval(int(won.sum()), won.size)[0],
             "human_collision_rate": 0.1,
             "timeout_rate": 0.0,
             "loop_rate": 0.0,
@@ -94,6 +95,7 @@ def test_summary_rows_average_each_agent_over_its_seeds():
     by_agent = {r["agent"]: r for r in summary_rows(rows, outcomes)}
     assert set(by_agent) == {"baseline", "bc", "afbc-128"}
     assert by_agent["baseline"]["n_seeds"] == 1 and by_agent["baseline"]["train_seeds"] == ""
+    assert by_agent["baseline"]["success_ci_low"] == rows[0]["success_ci_low"]  # its own Wilson interval
     bc, afbc = by_agent["bc"], by_agent["afbc-128"]
     assert bc["n_seeds"] == 2 and bc["train_seeds"] == "0,1" and bc["seed_success_rates"] == "0.6000,0.8000"
     assert bc["success_rate"] == pytest.approx(0.7) and afbc["success_rate"] == pytest.approx(0.8)
