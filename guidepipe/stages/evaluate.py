@@ -60,9 +60,9 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
         table = pd.DataFrame(rows)
         for row in rows:
             tracker.log_metrics(_row_metrics(_metric_prefix(row["agent"], row["suite"]), row))
-        for row in summary:  # over training seeds: under the agent's own name, with n_seeds
+        for row in (r for r in summary if r["train_seeds"]):  # learned agents' means over seeds
             prefix = _metric_prefix(row["agent"], row["suite"])
-            tracker.log_metrics(
+            tracker.log_metrics(  # under the agent's own name, with n_seeds
                 _row_metrics(prefix, row, summary=True) | {f"{prefix}.n_seeds": row["n_seeds"]}
             )
         if summary:
@@ -133,7 +133,7 @@ def _metric_prefix(agent: str, suite: str) -> str:
 
 def _print_summary(row: dict) -> None:
     """'   bc  1-obs: mean of 3 training seeds 92.3% [88.0, 95.5] (n=200 x 3)  seeds 91.5 92.0 93.5  vs bc ...'"""
-    if row["n_seeds"] < 2 and not row["train_seeds"]:
+    if not row["train_seeds"]:
         return  # baseline, oracle: their row above says it all
     seeds = " ".join(f"{100 * float(r):.1f}" for r in row["seed_success_rates"].split(","))
     print(
