@@ -75,9 +75,9 @@ def seed_bootstrap(
     each agent's training seeds are resampled on their own (independent training runs). This is
     Owen's pigeonhole bootstrap for crossed factors (2007), slightly conservative. With one seed
     each it is a paired bootstrap over games. The interval is widened, where narrower, to the
-    Wilson interval of the mean over the games (``b`` given: Newcombe's paired interval of the
-    averaged 2x2 table), the interval one checkpoint of that rate would get. Deterministic:
-    ``seed`` fixes the draws.
+    Wilson interval of all seeds' games taken as independent games (``b`` given: Newcombe's paired
+    interval of the averaged 2x2 table, as many times over as the fewer seeds), which with one seed
+    is the single checkpoint's interval. Deterministic: ``seed`` fixes the draws.
     """
     a = np.atleast_2d(np.asarray(a, dtype=float))
     games = a.shape[1]
@@ -92,14 +92,15 @@ def seed_bootstrap(
         draw_a = draw_a - _resampled_means(b, picks, rng)
         estimate -= float(b.mean())
     low, high = np.quantile(draw_a, [0.025, 0.975])
+    # Never narrower than if every seed's games were independent games: where all seeds and games
+    # agree, the bootstrap alone would claim certainty (a zero-width interval) it does not have.
     if b is None:
-        floor = wilson_interval(estimate * games, games)
-    else:  # Newcombe's interval of the 2x2 table averaged over every pairing of a's and b's seeds
+        floor = wilson_interval(estimate * a.size, a.size)
+    else:  # Newcombe's interval of the 2x2 table averaged over the seed pairings, min(seeds) times over
         both, only_a = (a @ b.T).mean(), (a @ (1 - b).T).mean()
         only_b, neither = ((1 - a) @ b.T).mean(), ((1 - a) @ (1 - b).T).mean()
-        floor = paired_difference_of_counts(both, only_a, only_b, neither)[1:]
-    # never narrower than one seed's interval over the same games: the bootstrap of a few seeds
-    # and games that all agree would claim certainty it does not have
+        times = min(a.shape[0], b.shape[0])
+        floor = paired_difference_of_counts(times * both, times * only_a, times * only_b, times * neither)[1:]
     return (estimate, min(float(low), floor[0]), max(float(high), floor[1]))
 
 

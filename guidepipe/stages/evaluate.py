@@ -71,6 +71,8 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
         tracker.log_table(table, "results_table.json")
         tracker.log_artifact(str(out / "results.csv"))
         tracker.log_artifact(str(out / "results.json"))
+        if (out / "games.parquet").exists():  # results reused from before it was written have none
+            tracker.log_artifact(str(out / "games.parquet"))
         if (out / "gifs").exists():
             tracker.log_artifact(str(out / "gifs"), artifact_path="gifs")
     latest = Path(cfg.paths.root) / cfg.paths.outputs / "evaluate" / "latest.json"
@@ -89,7 +91,7 @@ def _row_metrics(prefix: str, row: dict, summary: bool = False) -> dict:
 
 def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]:
     """Every agent on every suite (the same games, the same human noise); writes results and GIFs."""
-    rows, examples, outcomes = [], {}, {}
+    rows, examples, outcomes, games = [], {}, {}, []
     for k in cfg.evaluate.suites:
         suite = make_suite(params, int(k), int(cfg.evaluate.games), int(cfg.evaluate.seed))
         rollouts = {name: play(agent, suite) for name, agent in agents.items()}
@@ -113,13 +115,41 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
             rows.append(row)
             examples[(name, suite.name)] = (suite, rollout, loop_flags(rollout))
             outcomes[(name, suite.name)] = rollout.success
+            games.append(_game_table(name, suite.name, rollout, examples[(name, suite.name)][2]))
             _print_row(row)
     summary = summary_rows(rows, outcomes) if _train_seeds(cfg) else []
     for row in summary:
         _print_summary(row)
     _write_results(out, cfg, pd.DataFrame(rows), _learned_sources(agents), summary)
+    _write_games(out / "games.parquet", pd.concat(games, ignore_index=True))
     _write_gifs(out / "gifs", examples, int(cfg.evaluate.gifs))
     return rows
+
+
+def _game_table(agent: str, suite: str, rollout, loops) -> pd.DataFrame:
+    """Every game's outcome, for paired analyses of your own (games.parquet: one row per agent,
+    suite and game; game i of a suite is the same map and human noise for every agent)."""
+    return pd.DataFrame(
+        {
+            "agent": agent,
+            "suite": suite,
+            "game": range(rollout.success.size),
+            "success": rollout.success,
+            "human_collision": rollout.human_collision,
+            "collision_cause": [COLLISION_CAUSES.get(int(c), "") for c in rollout.collision_cause],
+            "timeout": rollout.timeout,
+            "loop": loops,
+            "steps": rollout.steps.astype("int64"),
+            "robot_bumps": rollout.bumps.astype("int64"),
+            "return": rollout.ret.astype("float64"),
+        }
+    )
+
+
+def _write_games(path: Path, table: pd.DataFrame) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    table.to_parquet(tmp, index=False)
+    tmp.replace(path)
 
 
 def _train_seeds(cfg: DictConfig) -> list[int]:
@@ -200,6 +230,8 @@ def _cache_dir(cfg: DictConfig, agents: dict) -> Path:
         # results 2: rows with lookahead carry diff_vs_plain; 3: and lookahead_searched/replaced_rate
         sections["agent"]["plan"] = OmegaConf.to_container(cfg.agent.plan) | {"results": 3}
     sections["results_version"] = RESULTS_VERSION  # results made before a new column are played again
+    if sections["evaluate"].get("train_seeds"):
+        sections["seed_stats"] = 2  # 2: interval floors as if the seeds' games were independent
     sections["checkpoints"] = {}
     for name in agents:
         base, seed = split_seed(name)
@@ -228,7 +260,7 @@ def _cached_rows(cache: Path) -> list[dict] | None:
 def _store(out: Path, cache: Path) -> None:
     """Copy this run's results into the cache atomically (a cache entry that exists is complete)."""
     with atomic_dir(cache) as tmp:
-        for name in ("results.csv", "results.json", "seed_summary.csv"):
+        for name in ("results.csv", "results.json", "seed_summary.csv", "games.parquet"):
             if (out / name).exists():
                 shutil.copy2(out / name, tmp / name)
         if (out / "gifs").exists():

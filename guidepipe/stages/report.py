@@ -143,8 +143,8 @@ def _write_report(cfg: DictConfig, tmp: Path, results: dict, results_path: Path,
     if summary:
         intro += (
             " Learned agents played once per training seed (`agent@seedS`); their means over seeds "
-            "have 95% intervals from resampling both games and seeds (pigeonhole bootstrap, never "
-            "narrower than the Wilson interval over the games)."
+            "have 95% intervals from resampling both games and seeds (pigeonhole bootstrap; at least "
+            "as wide as if every seed's games were independent games)."
         )
     learned = results.get("learned_agents") or {}
     datasets = sorted({source.get("dataset", "?") for source in learned.values()})

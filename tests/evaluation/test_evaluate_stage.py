@@ -14,6 +14,12 @@ def test_evaluate_writes_results_and_reuses_them(compose_cfg, tmp_path, capsys):
     rows = json.loads((tmp_path / "run1" / "results.json").read_text())["rows"]
     assert rows[0]["games"] == 12 and rows[0]["agent"] == "baseline"
     assert (tmp_path / "run1" / "results.csv").exists() and list((tmp_path / "run1" / "gifs").glob("*.gif"))
+    import pandas as pd
+
+    games = pd.read_parquet(tmp_path / "run1" / "games.parquet")  # every game's outcome
+    assert list(games["game"]) == list(range(12)) and set(games["agent"]) == {"baseline"}
+    assert int(games["success"].sum()) == rows[0]["successes"]
+    assert games["timeout"].mean() == rows[0]["timeout_rate"]
     latest = json.loads((tmp_path / "outputs" / "evaluate" / "latest.json").read_text())
     assert Path(latest["run_dir"]) == (tmp_path / "run1").resolve()
 
@@ -22,6 +28,7 @@ def test_evaluate_writes_results_and_reuses_them(compose_cfg, tmp_path, capsys):
     assert "reusing" in capsys.readouterr().out
     assert second["results"] == first["results"]
     assert list((tmp_path / "run2" / "gifs").glob("*.gif"))
+    assert pd.read_parquet(tmp_path / "run2" / "games.parquet").equals(games)  # reused with the rest
 
     replay = evaluate.run(compose_cfg(*overrides, "evaluate.reuse=false", stage="evaluate"), NullTracker(),
                           out_dir=tmp_path / "run3")  # fmt: skip

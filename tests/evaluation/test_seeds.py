@@ -57,7 +57,7 @@ def test_identical_agents_get_a_paired_interval_around_zero_not_a_point():
     delta, low, high = seed_bootstrap(a, a.copy())
     assert delta == 0 and low < 0 < high  # the games are a sample even when every seed agrees
     single = paired_difference(a[0], a[0])
-    assert (low, high) == pytest.approx(single[1:])
+    assert single[1] < low and high < single[2]  # three seeds each say more than one
 
 
 def test_seed_bootstrap_is_deterministic_and_checks_the_games_match():
