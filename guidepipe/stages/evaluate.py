@@ -122,7 +122,10 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
         _print_summary(row)
     _write_results(out, cfg, pd.DataFrame(rows), _learned_sources(agents), summary)
     _write_games(out / "games.parquet", pd.concat(games, ignore_index=True))
-    _write_gifs(out / "gifs", examples, int(cfg.evaluate.gifs))
+    # GIFs of the first training seed only: ten seeds' episodes would be ten times the GIFs
+    first = (_train_seeds(cfg) or [None])[0]
+    shown = {key: example for key, example in examples.items() if split_seed(key[0])[1] in (None, first)}
+    _write_gifs(out / "gifs", shown, int(cfg.evaluate.gifs))
     return rows
 
 

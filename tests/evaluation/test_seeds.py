@@ -136,7 +136,7 @@ def test_evaluate_plays_every_seed_and_reports_their_mean(trained_two_seeds, cap
 
     root, common = trained_two_seeds
     overrides = [*common, "agent.agents=[baseline,bc]", "evaluate.suites=[0]", "evaluate.games=12",
-                 "evaluate.gifs=0"]  # fmt: skip
+                 "evaluate.gifs=1"]  # fmt: skip
     cfg = compose("evaluate", [*overrides, "evaluate.train_seeds=[0,1,2]"])
     result = evaluate.run(cfg, NullTracker(), out_dir=root / "eval")
     out = capsys.readouterr().out
@@ -152,6 +152,8 @@ def test_evaluate_plays_every_seed_and_reports_their_mean(trained_two_seeds, cap
     saved = json.loads((root / "eval" / "results.json").read_text())
     assert saved["train_seeds"] == [0, 1, 2] and saved["seed_summary"] == result["seed_summary"]
     assert (root / "eval" / "seed_summary.csv").read_text().startswith("agent,suite,")
+    gifs = [g.name for g in (root / "eval" / "gifs").glob("*.gif")]
+    assert any(g.startswith("bc@seed0-") for g in gifs) and not any("seed1" in g for g in gifs)
 
     # each seed's checkpoint is the one train.seed=S alone would evaluate
     alone = evaluate.run(
