@@ -18,20 +18,39 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def accuracy_curves(histories: dict[str, list[dict]], path: Path, title: str, key: str = "train_acc") -> Path:
-    """Accuracy per epoch for each named training run (the paper's Figures 2 and 3)."""
+def accuracy_curves(
+    groups: dict[str, list[list[dict]]], path: Path, title: str, key: str = "train_acc"
+) -> Path:
+    """Accuracy per epoch for each named group of training runs (the paper's Figures 2 and 3): one
+    run as its curve; several (training seeds) as their mean with the band from lowest to highest."""
     fig, ax = plt.subplots(figsize=(6, 3.6))
-    for name, history in histories.items():
-        epochs = [h["epoch"] for h in history]
-        ax.plot(epochs, [100 * h[key] for h in history], marker="o", ms=3, label=f"{name} {key}")
-        if key == "train_acc" and "val_acc" in history[0]:
-            ax.plot(epochs, [100 * h["val_acc"] for h in history], ls="--", label=f"{name} val_acc")
+    for name, histories in groups.items():
+        label = name if len(histories) == 1 else f"{name} ({len(histories)} seeds)"
+        for metric, style in ((key, "-"), ("val_acc", "--")):
+            if metric == "val_acc" and (key != "train_acc" or "val_acc" not in histories[0][0]):
+                continue
+            epochs, low, mean, high = _spread(histories, metric)
+            (line,) = ax.plot(epochs, mean, ls=style, marker="o" if style == "-" else None, ms=3,
+                              label=f"{label} {metric}")  # fmt: skip
+            if len(histories) > 1:
+                ax.fill_between(epochs, low, high, color=line.get_color(), alpha=0.15, lw=0)
     ax.set_xlabel("epoch")
     ax.set_ylabel("accuracy (%)")
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     return _save(fig, path)
+
+
+def _spread(histories: list[list[dict]], metric: str) -> tuple[list[int], list, list, list]:
+    """Per epoch, over the runs that reached it: lowest, mean and highest ``metric`` in %."""
+    by_epoch: dict[int, list[float]] = {}
+    for history in histories:
+        for h in history:
+            by_epoch.setdefault(int(h["epoch"]), []).append(100 * h[metric])
+    epochs = sorted(by_epoch)
+    values = [by_epoch[e] for e in epochs]
+    return epochs, [min(v) for v in values], [sum(v) / len(v) for v in values], [max(v) for v in values]
 
 
 def success_vs_obstacles(rows: list[dict], path: Path) -> Path:

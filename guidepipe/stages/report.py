@@ -163,9 +163,10 @@ def _training_sections(cfg: DictConfig, tmp: Path, plots, learned: dict | None =
         used = {source["run"]: source.get("dataset", "?") for source in learned.values()}
         runs = {n: r | {"dataset": used[n]} for n, r in runs.items() if n in used}
     sections = []
-    afbc = {n: r["history"] for n, r in runs.items() if r["model"]["filter"] != "none" and r["history"]}
+    afbc = {n: r for n, r in runs.items() if r["model"]["filter"] != "none" and r["history"]}
     if afbc:
-        default = {n: h for n, h in afbc.items() if f"-w{cfg.model.critic_width}-" in n} or afbc
+        default = {n: r for n, r in afbc.items() if r["model"]["critic_width"] == cfg.model.critic_width}
+        default, afbc = _by_agent(default or afbc), _by_agent(afbc)
         plots.accuracy_curves(
             default, tmp / "figures" / "afbc_accuracy.png", "AFBC accuracy per epoch (Figure 2)"
         )
@@ -213,6 +214,30 @@ def _training_sections(cfg: DictConfig, tmp: Path, plots, learned: dict | None =
         ]
         sections.append(("Training runs", "table", (header, body)))
     return sections
+
+
+def _by_agent(runs: dict[str, dict]) -> dict[str, list[list[dict]]]:
+    """Epoch histories grouped by agent and representation (``afbc-256 lidar+route``): runs of one
+    agent that differ by training seed are one group; the run's folder name where settings differ."""
+    keyed: dict[tuple[str, str], dict[str, list[dict]]] = {}
+    for name, run in runs.items():
+        model = run["model"]
+        label = f"afbc-{model['critic_width']}" if model["filter"] != "none" else "bc"
+        keyed.setdefault((f"{label} {run['repr']}", run.get("settings", name)), {})[name] = run["history"]
+    labels = [label for label, _ in keyed]
+    return {
+        (label if labels.count(label) == 1 else f"{label} {next(iter(members))}"): list(members.values())
+        for (label, _), members in keyed.items()
+    }
+
+
+def _settings_but_seed(config: dict) -> str:
+    """What a training run learned from and how, except its seed: runs equal here are seeds of one agent."""
+    from guidepipe.stages.train import NOT_HASHED_TRAIN, TRAIN_SECTIONS
+
+    kept = {k: config.get(k) for k in TRAIN_SECTIONS if k != "train"}  # what the checkpoint key hashes
+    kept["train"] = {k: v for k, v in config.get("train", {}).items() if k not in (*NOT_HASHED_TRAIN, "seed")}
+    return json.dumps(kept, sort_keys=True, default=str)
 
 
 def _critic_width(model: dict) -> str:

@@ -194,3 +194,36 @@ def test_full_table_shows_what_the_lookahead_did_only_for_agents_with_it():
     header, body = full_table(rows)
     column = header.index("lookahead searched / replaced % of moves")
     assert [line[column] for line in body] == ["-", "4.1 / 2.3"]
+
+
+def test_training_figures_group_the_seeds_of_one_agent(tmp_path):
+    from guidepipe.report.plots import accuracy_curves
+    from guidepipe.stages.report import _by_agent, _settings_but_seed
+
+    def run(seed, beta=1.0, width=256):
+        config = {
+            "model": {"beta": beta, "critic_width": width},
+            "train": {"seed": seed, "epochs": 2, "threads": 1},
+        }
+        history = [
+            {"epoch": e, "train_acc": 0.5 + 0.1 * e + 0.01 * seed, "val_acc": 0.4 + 0.1 * e} for e in (1, 2)
+        ]
+        model = {"filter": "exp", "critic_width": width}
+        return {"model": model, "history": history, "repr": "lidar", "settings": _settings_but_seed(config)}
+
+    runs = {
+        "a-s0": run(0),
+        "a-s1": run(1),
+        "a-s2": run(2),
+        "b-beta3": run(0, beta=3.0),
+        "c-128": run(0, width=128),
+    }
+    groups = _by_agent(runs)
+    # the three seeds are one agent; the run with another beta is told apart by its folder name
+    assert set(groups) == {"afbc-256 lidar a-s0", "afbc-256 lidar b-beta3", "afbc-128 lidar"}
+    assert len(groups["afbc-256 lidar a-s0"]) == 3 and len(groups["afbc-128 lidar"]) == 1
+    path = accuracy_curves(groups, tmp_path / "curves.png", "test")
+    from PIL import Image
+
+    with Image.open(path) as image:
+        assert image.size[0] > 100
