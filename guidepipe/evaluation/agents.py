@@ -10,7 +10,7 @@ from omegaconf import DictConfig, OmegaConf
 from guidepipe.agents.baseline import BaselineAgent
 from guidepipe.env.params import EnvParams
 from guidepipe.errors import GuidepipeError
-from guidepipe.evaluation.seeds import tagged, with_train_seed
+from guidepipe.evaluation.seeds import tagged, train_seeds, with_train_seed
 
 LEARNED_PREFIXES = ("bc", "afbc")
 
@@ -45,7 +45,7 @@ def build_agents(cfg: DictConfig, params: EnvParams) -> dict:
     ``evaluate.train_seeds`` a learned agent is built once per seed's checkpoint, as ``bc@seed1``."""
     from guidepipe.stages.variants import split_name
 
-    train_seeds = [int(s) for s in cfg.evaluate.get("train_seeds") or []]
+    seeds = train_seeds(cfg)
     agents = {}
     for name in cfg.agent.agents:
         base, planned = split_name(name)
@@ -54,16 +54,16 @@ def build_agents(cfg: DictConfig, params: EnvParams) -> dict:
         elif name == "oracle":
             agents[name] = build_oracle(params, seed=cfg.evaluate.seed)
         elif base in cfg.agent.checkpoints:  # a named checkpoint: played as given, whatever the seeds
-            agents[name] = _learned_agent(cfg, params, name, base, planned)
+            agents[name] = _learned_agent(cfg, params, base, planned)
         elif base.split("-")[0] in LEARNED_PREFIXES:
             missing = []
-            for seed in train_seeds or [None]:
+            for seed in seeds or [None]:
                 seeded = cfg if seed is None else with_train_seed(cfg, seed)
                 path = checkpoint_for(seeded, base)
                 if path is None or not path.exists():
                     missing.append(seed)
                     continue
-                agents[tagged(name, seed)] = _learned_agent(seeded, params, name, base, planned)
+                agents[tagged(name, seed)] = _learned_agent(seeded, params, base, planned)
             if missing:
                 _note_missing(cfg, name, base, missing)
         else:
@@ -81,8 +81,8 @@ def build_agents(cfg: DictConfig, params: EnvParams) -> dict:
     return agents
 
 
-def _learned_agent(cfg: DictConfig, params: EnvParams, name: str, base: str, planned: bool):
-    """The learned agent ``name`` from the checkpoint this config names (with lookahead if planned)."""
+def _learned_agent(cfg: DictConfig, params: EnvParams, base: str, planned: bool):
+    """Learned agent ``base`` from the checkpoint this config names (with lookahead if ``planned``)."""
     from guidepipe.agents.learned import LearnedAgent
 
     path = checkpoint_for(cfg, base)

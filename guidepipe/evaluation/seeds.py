@@ -31,6 +31,11 @@ def split_seed(name: str) -> tuple[str, int | None]:
     return (base, int(seed)) if sep and seed.isdigit() else (str(name), None)
 
 
+def train_seeds(cfg: DictConfig) -> list[int]:
+    """``evaluate.train_seeds`` as ints; empty: the checkpoint of ``train.seed`` only."""
+    return [int(s) for s in cfg.evaluate.get("train_seeds") or []]
+
+
 def with_train_seed(cfg: DictConfig, seed: int) -> DictConfig:
     """A copy of ``cfg`` whose train.seed is ``seed`` (the checkpoint ``train train.seed=S`` made)."""
     variant = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))

@@ -16,7 +16,7 @@ from pathlib import Path
 from omegaconf import DictConfig, open_dict
 
 from guidepipe.data import keys
-from guidepipe.evaluation.seeds import with_train_seed
+from guidepipe.evaluation.seeds import train_seeds, with_train_seed
 from guidepipe.files import atomic_write_text, run_dir
 from guidepipe.stages import collect, evaluate, preprocess, report, train
 from guidepipe.stages.variants import with_model, with_repr
@@ -26,8 +26,7 @@ def _train_all(cfg: DictConfig, tracker) -> dict[str, dict]:
     """Every model of pipeline.models, at each of evaluate.train_seeds when it names seeds (the
     result of the first seed is returned for each model)."""
     preprocess.run(cfg, tracker)
-    seeds = list(cfg.evaluate.get("train_seeds") or [])
-    configs = [with_train_seed(cfg, s) for s in seeds] or [cfg]
+    configs = [with_train_seed(cfg, s) for s in train_seeds(cfg)] or [cfg]
     trained = {}
     for seeded in configs:
         for name in cfg.pipeline.models:

@@ -17,7 +17,14 @@ from guidepipe.env.human import COLLISION_CAUSES
 from guidepipe.evaluation.agents import build_agents, checkpoint_for
 from guidepipe.evaluation.metrics import format_rate, is_missing, loop_flags, summarize
 from guidepipe.evaluation.rollout import make_suite, play
-from guidepipe.evaluation.seeds import SEED_TAG, partners, split_seed, summary_rows, with_train_seed
+from guidepipe.evaluation.seeds import (
+    SEED_TAG,
+    partners,
+    split_seed,
+    summary_rows,
+    train_seeds,
+    with_train_seed,
+)
 from guidepipe.files import atomic_write_text, run_dir
 from guidepipe.stages.variants import split_name
 
@@ -37,7 +44,7 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
                 "suites": str(list(cfg.evaluate.suites)),
                 "games": cfg.evaluate.games,
                 "seed": cfg.evaluate.seed,
-                "train_seeds": ",".join(map(str, _train_seeds(cfg))) or str(cfg.train.seed),
+                "train_seeds": ",".join(map(str, train_seeds(cfg))) or str(cfg.train.seed),
             }
         )
         cached = _cached_rows(cache) if cfg.evaluate.reuse else None
@@ -117,13 +124,13 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
             outcomes[(name, suite.name)] = rollout.success
             games.append(_game_table(name, suite.name, rollout, examples[(name, suite.name)][2]))
             _print_row(row)
-    summary = summary_rows(rows, outcomes) if _train_seeds(cfg) else []
+    summary = summary_rows(rows, outcomes) if train_seeds(cfg) else []
     for row in summary:
         _print_summary(row)
     _write_results(out, cfg, pd.DataFrame(rows), _learned_sources(agents), summary)
     _write_games(out / "games.parquet", pd.concat(games, ignore_index=True))
     # GIFs of the first training seed only: ten seeds' episodes would be ten times the GIFs
-    first = (_train_seeds(cfg) or [None])[0]
+    first = (train_seeds(cfg) or [None])[0]
     shown = {key: example for key, example in examples.items() if split_seed(key[0])[1] in (None, first)}
     _write_gifs(out / "gifs", shown, int(cfg.evaluate.gifs))
     return rows
@@ -153,10 +160,6 @@ def _write_games(path: Path, table: pd.DataFrame) -> None:
     tmp = path.with_name(f".{path.name}.tmp")
     table.to_parquet(tmp, index=False)
     tmp.replace(path)
-
-
-def _train_seeds(cfg: DictConfig) -> list[int]:
-    return [int(s) for s in cfg.evaluate.get("train_seeds") or []]
 
 
 def _metric_prefix(agent: str, suite: str) -> str:
@@ -293,7 +296,7 @@ def _write_results(
     if summary:
         frame = pd.DataFrame(summary)
         atomic_write_text(out / "seed_summary.csv", frame.to_csv(index=False))
-        payload["train_seeds"] = _train_seeds(cfg)
+        payload["train_seeds"] = train_seeds(cfg)
         payload["seed_summary"] = json.loads(frame.to_json(orient="records"))
     atomic_write_text(out / "results.json", json.dumps(payload, indent=2))
     print(f"results: {out / 'results.csv'}")
