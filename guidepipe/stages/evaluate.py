@@ -78,8 +78,7 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
         tracker.log_table(table, "results_table.json")
         tracker.log_artifact(str(out / "results.csv"))
         tracker.log_artifact(str(out / "results.json"))
-        if (out / "games.parquet").exists():  # results reused from before it was written have none
-            tracker.log_artifact(str(out / "games.parquet"))
+        tracker.log_artifact(str(out / "games.parquet"))
         if (out / "gifs").exists():
             tracker.log_artifact(str(out / "gifs"), artifact_path="gifs")
     latest = Path(cfg.paths.root) / cfg.paths.outputs / "evaluate" / "latest.json"
@@ -216,7 +215,7 @@ def _vs(row: dict, other: str) -> str:
     return f"  vs {other} {100 * row[key]:+.1f} [{100 * row[f'{key}_ci_low']:+.1f}, {100 * row[f'{key}_ci_high']:+.1f}]"
 
 
-RESULTS_VERSION = 3  # 2: collision causes (collision_random_step_rate, ...); 3: AFBC paired with BC
+RESULTS_VERSION = 4  # 2: collision causes (collision_random_step_rate, ...); 3: AFBC paired with BC; 4: games.parquet
 
 
 def _cache_dir(cfg: DictConfig, agents: dict) -> Path:
@@ -266,8 +265,8 @@ def _cached_rows(cache: Path) -> list[dict] | None:
 def _store(out: Path, cache: Path) -> None:
     """Copy this run's results into the cache atomically (a cache entry that exists is complete)."""
     with atomic_dir(cache) as tmp:
-        for name in ("results.csv", "results.json", "seed_summary.csv", "games.parquet"):
-            if (out / name).exists():
+        for name in ("results.csv", "results.json", "games.parquet", "seed_summary.csv"):
+            if (out / name).exists():  # seed_summary.csv: with evaluate.train_seeds only
                 shutil.copy2(out / name, tmp / name)
         if (out / "gifs").exists():
             shutil.copytree(out / "gifs", tmp / "gifs")
