@@ -82,6 +82,7 @@ def training_runs(cfg: DictConfig, learned: dict | None = None) -> dict[str, dic
             "model": ckpt["model"],
             "history": ckpt.get("history", []),
             "repr": repr_label(ckpt.get("representation", {})),
+            "settings": _settings_but_seed(ckpt.get("config", {})),  # equal for the seeds of one agent
         }
     return runs
 

@@ -218,6 +218,23 @@ def test_training_figures_group_the_seeds_of_one_agent(tmp_path):
         "b-beta3": run(0, beta=3.0),
         "c-128": run(0, width=128),
     }
+    # what training_runs reads from each checkpoint: the seeds of one agent have the same settings
+    from guidepipe.algos.checkpoint import FORMAT, VERSION, atomic_save
+    from guidepipe.cli import compose
+    from guidepipe.stages.report import training_runs
+
+    for seed in (0, 1):
+        config = {
+            "model": {"beta": 1.0},
+            "train": {"seed": seed, "epochs": 2},
+            "evaluate": {"train_seeds": [seed]},
+        }
+        ckpt = {"format": FORMAT, "version": VERSION, "model": runs["a-s0"]["model"], "config": config,
+                "history": runs["a-s0"]["history"], "representation": {"name": "lidar"}}  # fmt: skip
+        atomic_save(ckpt, tmp_path / "outputs" / "checkpoints" / f"afbc-w256-lidar-s{seed}" / "last.pt")
+    read = training_runs(compose("report", [f"paths.root={tmp_path}"]))
+    assert read["afbc-w256-lidar-s0"]["settings"] == read["afbc-w256-lidar-s1"]["settings"]
+    assert len(_by_agent(read)) == 1
     groups = _by_agent(runs)
     # the three seeds are one agent; the run with another beta is told apart by its folder name
     assert set(groups) == {"afbc-256 lidar a-s0", "afbc-256 lidar b-beta3", "afbc-128 lidar"}
