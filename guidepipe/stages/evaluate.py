@@ -70,7 +70,7 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
         for row in (r for r in summary if r["train_seeds"]):  # learned agents' means over seeds
             prefix = _metric_prefix(row["agent"], row["suite"])
             tracker.log_metrics(  # under the agent's own name, with n_seeds
-                _row_metrics(prefix, row, summary=True) | {f"{prefix}.n_seeds": row["n_seeds"]}
+                _row_metrics(prefix, row) | {f"{prefix}.n_seeds": row["n_seeds"]}
             )
         if summary:
             tracker.log_table(pd.DataFrame(summary), "seed_summary_table.json")
@@ -86,11 +86,10 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
     return {"run_dir": str(out), "results": rows, "seed_summary": summary}
 
 
-def _row_metrics(prefix: str, row: dict, summary: bool = False) -> dict:
-    """A results row as MLflow metrics under ``prefix``; a seed summary row has no collision causes."""
+def _row_metrics(prefix: str, row: dict) -> dict:
+    """A results row as MLflow metrics under ``prefix`` (a seed summary row has no collision causes)."""
     keys = ["success_rate", "success_ci_low", "success_ci_high", "human_collision_rate", "loop_rate"]
-    if not summary:
-        keys += [f"collision_{n}_rate" for n in COLLISION_CAUSES.values()]
+    keys += [f"collision_{n}_rate" for n in COLLISION_CAUSES.values()]
     keys += [k for k in (*PAIRED_KEYS, *LOOKAHEAD_KEYS) if not is_missing(row.get(k))]
     return {f"{prefix}.{key}": row[key] for key in keys if key in row}
 
@@ -215,7 +214,9 @@ def _vs(row: dict, other: str) -> str:
     return f"  vs {other} {100 * row[key]:+.1f} [{100 * row[f'{key}_ci_low']:+.1f}, {100 * row[f'{key}_ci_high']:+.1f}]"
 
 
-RESULTS_VERSION = 4  # 2: collision causes (collision_random_step_rate, ...); 3: AFBC paired with BC; 4: games.parquet
+RESULTS_VERSION = (
+    4  # 2: collision causes (collision_random_step_rate, ...); 3: AFBC paired with BC; 4: games.parquet
+)
 
 
 def _cache_dir(cfg: DictConfig, agents: dict) -> Path:
