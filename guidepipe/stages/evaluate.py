@@ -87,11 +87,12 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
 
 
 def _row_metrics(prefix: str, row: dict) -> dict:
-    """A results row as MLflow metrics under ``prefix`` (a seed summary row has no collision causes)."""
+    """A results row as MLflow metrics under ``prefix``: the figures it has (a seed summary row has no
+    collision causes: null in results.json, where baseline's row beside it has them)."""
     keys = ["success_rate", "success_ci_low", "success_ci_high", "human_collision_rate", "loop_rate"]
     keys += [f"collision_{n}_rate" for n in COLLISION_CAUSES.values()]
-    keys += [k for k in (*PAIRED_KEYS, *LOOKAHEAD_KEYS) if not is_missing(row.get(k))]
-    return {f"{prefix}.{key}": row[key] for key in keys if key in row}
+    keys += [*PAIRED_KEYS, *LOOKAHEAD_KEYS]
+    return {f"{prefix}.{key}": row[key] for key in keys if not is_missing(row.get(key))}
 
 
 def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]:

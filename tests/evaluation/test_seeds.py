@@ -138,7 +138,10 @@ def test_evaluate_plays_every_seed_and_reports_their_mean(trained_two_seeds, cap
     overrides = [*common, "agent.agents=[baseline,bc]", "evaluate.suites=[0]", "evaluate.games=12",
                  "evaluate.gifs=1"]  # fmt: skip
     cfg = compose("evaluate", [*overrides, "evaluate.train_seeds=[0,1,2]"])
-    result = evaluate.run(cfg, NullTracker(), out_dir=root / "eval")
+    from guidepipe.tracking import MlflowTracker
+
+    tracker = MlflowTracker(f"sqlite:///{root / 'mlflow.db'}", "seeds", root=root)  # a real store
+    result = evaluate.run(cfg, tracker, out_dir=root / "eval")
     out = capsys.readouterr().out
     # seed 2 was never trained: one note whose command trains exactly it
     note = next(line for line in out.splitlines() if "train.seed 2" in line)
@@ -152,6 +155,12 @@ def test_evaluate_plays_every_seed_and_reports_their_mean(trained_two_seeds, cap
     saved = json.loads((root / "eval" / "results.json").read_text())
     assert saved["train_seeds"] == [0, 1, 2] and saved["seed_summary"] == result["seed_summary"]
     assert (root / "eval" / "seed_summary.csv").read_text().startswith("agent,suite,")
+    import mlflow
+
+    client = mlflow.MlflowClient(tracking_uri=f"sqlite:///{root / 'mlflow.db'}")
+    (run,) = client.search_runs([client.get_experiment_by_name("seeds").experiment_id])
+    assert run.data.metrics["bc.0-obs.n_seeds"] == 2 and "bc.seed1.0-obs.success_rate" in run.data.metrics
+    assert run.data.metrics["bc.0-obs.success_rate"] == pytest.approx(bc["success_rate"])
     gifs = [g.name for g in (root / "eval" / "gifs").glob("*.gif")]
     assert any(g.startswith("bc@seed0-") for g in gifs) and not any("seed1" in g for g in gifs)
 
