@@ -55,15 +55,21 @@ def summarize(
         "robot_bumps_per_game": float(rollout.bumps.mean()),
         "mean_return": float(rollout.ret.mean()),
     }
-    if reference is not None:
-        delta, d_low, d_high = paired_difference(rollout.success, reference.success)
-        row.update({"diff_vs_baseline": delta, "diff_ci_low": d_low, "diff_ci_high": d_high})
-    for other, played in (("bc", bc), ("plain", plain)):
+    for other, played in (("baseline", reference), ("bc", bc), ("plain", plain)):
         if played is not None:
-            delta, d_low, d_high = paired_difference(rollout.success, played.success)
-            key = f"diff_vs_{other}"
-            row.update({key: delta, f"{key}_ci_low": d_low, f"{key}_ci_high": d_high})
+            row.update(
+                zip(PAIRED_COLUMNS[other], paired_difference(rollout.success, played.success), strict=True)
+            )
     return row
+
+
+# The paired comparisons of a results row: against whom -> (difference, interval low, high) keys.
+# The baseline's keys are the oldest and keep their short interval names.
+PAIRED_COLUMNS = {
+    "baseline": ("diff_vs_baseline", "diff_ci_low", "diff_ci_high"),
+    "bc": ("diff_vs_bc", "diff_vs_bc_ci_low", "diff_vs_bc_ci_high"),
+    "plain": ("diff_vs_plain", "diff_vs_plain_ci_low", "diff_vs_plain_ci_high"),
+}
 
 
 def is_missing(value) -> bool:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from guidepipe.evaluation.metrics import is_missing
+from guidepipe.evaluation.metrics import PAIRED_COLUMNS, is_missing
 from guidepipe.evaluation.stats import seed_bootstrap
 from guidepipe.stages.variants import PLAN_SUFFIX, split_name
 
@@ -91,20 +91,12 @@ def summary_rows(rows: list[dict], outcomes: dict[tuple[str, str], np.ndarray]) 
             "mean_steps_to_success": _mean_present(r.get("mean_steps_to_success") for r in members),
         }
         bc, plain = partners(tagged(agent, seeds[0]))
-        compared = (
-            ("baseline", "diff_vs_baseline", "diff_ci_low", "diff_ci_high"),
-            (bc and split_seed(bc)[0], "diff_vs_bc", "diff_vs_bc_ci_low", "diff_vs_bc_ci_high"),
-            (
-                plain and split_seed(plain)[0],
-                "diff_vs_plain",
-                "diff_vs_plain_ci_low",
-                "diff_vs_plain_ci_high",
-            ),
-        )
-        for other, key, key_low, key_high in compared:
+        for kind, other in (("baseline", "baseline"), ("bc", bc), ("plain", plain)):
+            other = other and split_seed(other)[0]
             if other and other != agent and (other, suite) in matrix:
-                delta, d_low, d_high = seed_bootstrap(success, matrix[(other, suite)])
-                row.update({key: delta, key_low: d_low, key_high: d_high})
+                row.update(
+                    zip(PAIRED_COLUMNS[kind], seed_bootstrap(success, matrix[(other, suite)]), strict=True)
+                )
         summary.append(row)
     return summary
 

@@ -6,7 +6,7 @@ import html
 import math
 
 from guidepipe.env.human import COLLISION_CAUSES
-from guidepipe.evaluation.metrics import is_missing
+from guidepipe.evaluation.metrics import PAIRED_COLUMNS, is_missing
 
 # The paper's Table 1: success rate (%) over 200 games per agent.
 PAPER_TABLE1 = {
@@ -89,9 +89,7 @@ def full_table(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
                 _pct(r["loop_rate"]),
                 "-" if is_missing(steps) else f"{steps:.0f}",
                 f"{r['robot_bumps_per_game']:.2f}",
-                _paired(r, "diff_vs_baseline", "diff_ci_low", "diff_ci_high"),
-                _paired(r, "diff_vs_bc", "diff_vs_bc_ci_low", "diff_vs_bc_ci_high"),
-                _paired(r, "diff_vs_plain", "diff_vs_plain_ci_low", "diff_vs_plain_ci_high"),
+                *(_paired(r, *keys) for keys in PAIRED_COLUMNS.values()),
                 _lookahead(r),
             ]
         )
@@ -121,9 +119,7 @@ def seeds_table(summary: list[dict]) -> tuple[list[str], list[list[str]]]:
                     r["train_seeds"].split(","), r["seed_success_rates"].split(","), strict=True
                 )
             ),
-            _paired(r, "diff_vs_baseline", "diff_ci_low", "diff_ci_high"),
-            _paired(r, "diff_vs_bc", "diff_vs_bc_ci_low", "diff_vs_bc_ci_high"),
-            _paired(r, "diff_vs_plain", "diff_vs_plain_ci_low", "diff_vs_plain_ci_high"),
+            *(_paired(r, *keys) for keys in PAIRED_COLUMNS.values()),
         ]
         for r in summary
         if r.get("train_seeds")  # learned agents; baseline and oracle are in the tables above

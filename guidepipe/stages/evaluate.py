@@ -15,7 +15,7 @@ from guidepipe.data.atomic import atomic_dir
 from guidepipe.data.keys import digest
 from guidepipe.env.human import COLLISION_CAUSES
 from guidepipe.evaluation.agents import build_agents, checkpoint_for
-from guidepipe.evaluation.metrics import format_rate, is_missing, loop_flags, summarize
+from guidepipe.evaluation.metrics import PAIRED_COLUMNS, format_rate, is_missing, loop_flags, summarize
 from guidepipe.evaluation.rollout import make_suite, play
 from guidepipe.evaluation.seeds import (
     SEED_TAG,
@@ -28,7 +28,7 @@ from guidepipe.evaluation.seeds import (
 from guidepipe.files import atomic_write_text, run_dir
 from guidepipe.stages.variants import split_name
 
-PAIRED_KEYS = ("diff_vs_baseline", "diff_vs_bc", "diff_vs_plain")  # logged to MLflow where present
+PAIRED_KEYS = tuple(keys[0] for keys in PAIRED_COLUMNS.values())  # logged to MLflow where present
 LOOKAHEAD_KEYS = ("lookahead_searched_rate", "lookahead_replaced_rate")  # agents with lookahead only
 
 
