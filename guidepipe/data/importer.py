@@ -21,12 +21,17 @@ the raw schema, and why (measured on the 80 shared games):
 - ``success`` is the last row's ``P1_ReachedGoal``; a game that ends without it ends in a human
   collision. Every frame is charged the env's step reward; bumps, goal and collision are added.
 - The goal is given by its top-left corner; its centre is +10, +10 (a 20 x 20 square).
+- Names and cells may be padded with spaces, lines may end in CRLF and a byte-order mark may lead;
+  columns are found by name. Every row must hold exactly the header's fields: pandas would pad a
+  row cut short with NaN, or shift every column of a row one field longer, without a word.
 Broken input stops with a GuidepipeError naming the file, row and column; nothing is returned.
 """
 
 from __future__ import annotations
 
+import csv
 import hashlib
+import io
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -70,21 +75,63 @@ def _line(row: int) -> str:
     return f"row {row} (line {row + 2})"
 
 
+def check_widths(text: str, path: Path) -> None:
+    """Every row holds the header's fields and no name is given twice. Unchecked, pandas fills a short
+    row (a file cut mid-row) with NaN, takes a row one field longer as an index (shifting every
+    column) and renames a second ``P1_X`` to ``P1_X.1``. Blank lines are skipped, as pandas does, and
+    trailing commas of the header alone are allowed."""
+    rows = csv.reader(io.StringIO(text), skipinitialspace=True)
+    header = [h.strip() for h in next(rows, [])]
+    named = len(header)
+    while named and not header[named - 1]:
+        named -= 1
+    twice = sorted({h for h in header if h and header.count(h) > 1})
+    if twice:
+        raise GuidepipeError(
+            f"{path}: the header names column {', '.join(twice)} more than once, so which one holds the data "
+            "is unclear. Keep one of each and re-export the file."
+        )
+    for fields in rows:
+        if len(fields) <= 1 and not "".join(fields).strip():
+            continue  # a blank line
+        n = len(fields)
+        if n < named:
+            why = f"only {n} of the header's {len(header)} fields: the row is cut short (the file truncated?)"
+        elif n > len(header):
+            why = f"{n} fields, more than the header's {len(header)} (a value too many, or a trailing comma)"
+        else:
+            continue
+        raise GuidepipeError(
+            f"{path} line {rows.line_num} holds {why}. Every row needs one value per header column; "
+            "re-export the game or remove it."
+        )
+
+
 def read_csv(path: Path) -> pd.DataFrame:
-    """A recorded CSV file; missing, empty or unparsable files raise GuidepipeError."""
+    """A recorded CSV file (header names stripped, cells as written); missing, empty, unparsable or
+    ragged files raise GuidepipeError."""
     if not path.is_file():
         raise GuidepipeError(
             f"{path} is missing; every game_data_NN.csv needs its map_data_NN.csv beside it."
         )
     try:
-        return pd.read_csv(path, skipinitialspace=True)
+        text = path.read_text(encoding="utf-8-sig")  # a byte-order mark is not part of the first name
+        if "\x00" in text:  # zeros, as a crash can leave at a file's end, or a binary file
+            raise GuidepipeError(
+                f"{path} holds NUL bytes, so it is not a text CSV file (damaged?). {CSV_FIX}"
+            )
+        check_widths(text, path)
+        # keep_default_na=False: a cell reading NaN or NA is reported as written, not as an empty cell
+        raw = pd.read_csv(io.StringIO(text), skipinitialspace=True, keep_default_na=False)
     except pd.errors.EmptyDataError as err:
         raise GuidepipeError(
             f"{path} is empty (not even a header row); re-export the game or remove it."
         ) from err
-    except (pd.errors.ParserError, UnicodeDecodeError) as err:
+    except (pd.errors.ParserError, UnicodeDecodeError, csv.Error) as err:
         detail = " ".join(str(err).split())  # pandas' messages carry line breaks
         raise GuidepipeError(f"{path} is not a readable CSV file ({detail}). {CSV_FIX}") from err
+    raw.columns = [str(c).strip() for c in raw.columns]  # "P1_X , P1_Y": names padded like values
+    return raw
 
 
 def numeric(raw: pd.DataFrame, required: list[str] | tuple[str, ...], path: Path) -> pd.DataFrame:
@@ -105,7 +152,7 @@ def numeric(raw: pd.DataFrame, required: list[str] | tuple[str, ...], path: Path
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
             cell = raw[col].iloc[bad[0]]
-            shown = "an empty cell" if pd.isna(cell) else f"'{cell}'"
+            shown = "an empty cell" if pd.isna(cell) or not str(cell).strip() else f"'{cell}'"
             raise GuidepipeError(
                 f"{path} {_line(int(bad[0]))}, column {col}: {shown} is not a number. Fix or remove the file."
             )
@@ -264,6 +311,13 @@ def check_labels(g: pd.DataFrame, path: Path) -> None:
             f"{path} {_line(len(g) - 1)}: the game ends without a terminal flag (neither P1_ReachedGoal nor "
             "P2_Crashed is 1 on its last row). Every recorded game ends at the goal or in a human collision, so "
             "the recording looks truncated; re-export the whole game or remove it."
+        )
+    # A collision move is not applied, so the human cannot reach the goal on that frame too.
+    if last["P1_ReachedGoal"] == 1 and last["P2_Crashed"] == 1:
+        raise GuidepipeError(
+            f"{path} {_line(len(g) - 1)}: the last row sets both P1_ReachedGoal and P2_Crashed, so the "
+            "game's outcome is unclear; a recorded game ends either at the goal or in a human collision. Fix "
+            "the flag or remove the game."
         )
 
 

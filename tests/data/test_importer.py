@@ -109,6 +109,27 @@ def _break(folder: Path, case: str, header: str) -> str:
     if case == "unreadable csv":
         game.write_bytes(b"\xff\xfe\x00garbage")
         return "Re-export it as comma-separated UTF-8 text"
+    if case == "row cut mid-row":  # the flags survive the cut: without a width check it imports
+        game.write_text("\n".join(lines[:-1] + [",".join(lines[-1].split(",")[:10])]))
+        return "game_data_01.csv line 4 holds only 10 of the header's 13 fields: the row is cut short"
+    if case == "trailing comma on the rows":  # pandas would take P1_X as the index, shifting the columns
+        game.write_text("\n".join([lines[0]] + [ln + "," for ln in lines[1:]]) + "\n")
+        return "game_data_01.csv line 2 holds 14 fields, more than the header's 13"
+    if case == "column named twice":
+        game.write_text("\n".join([lines[0] + ",P2_X"] + [ln + ",999" for ln in lines[1:]]) + "\n")
+        return "game_data_01.csv: the header names column P2_X more than once"
+    if case == "NUL bytes":  # the tail of a file cut short on disk
+        game.write_bytes(game.read_bytes() + b"\x00" * 64)
+        return "game_data_01.csv holds NUL bytes"
+    if case in ("NaN written out", "both terminal flags"):
+        row, col, value = (1, 6, "NaN") if case == "NaN written out" else (3, 4, "1")
+        cells = lines[row].split(",")
+        cells[col] = value
+        lines[row] = ",".join(cells)
+        game.write_text("\n".join(lines) + "\n")
+        if case == "NaN written out":
+            return "game_data_01.csv row 0 (line 2), column P2_X: 'NaN' is not a number"
+        return "game_data_01.csv row 2 (line 4): the last row sets both P1_ReachedGoal and P2_Crashed"
     the_map = folder / "map_data_01.csv"
     map_header, map_row = the_map.read_text().splitlines()[:2]
     values = map_row.split(",")
@@ -137,8 +158,9 @@ def _break(folder: Path, case: str, header: str) -> str:
 BROKEN = [
     "missing map file", "missing column", "semicolon-separated", "non-number", "jump", "empty game", "truncated game",
     "duplicate game number", "folder named like a game", "player far off the map", "unreadable csv",
-    "two map rows", "goal off the map", "obstacle of negative size", "obstacle off the map",
-    "start inside an obstacle",
+    "row cut mid-row", "trailing comma on the rows", "column named twice", "NUL bytes", "NaN written out",
+    "both terminal flags", "two map rows", "goal off the map", "obstacle of negative size",
+    "obstacle off the map", "start inside an obstacle",
 ]  # fmt: skip
 
 
@@ -153,6 +175,54 @@ def test_broken_input_names_file_and_row_and_writes_nothing(games, recorded, com
         collect.run(cfg, NullTracker())
     assert fragment in str(err.value)
     assert not (tmp_path / "data").exists()
+
+
+def _vary(text: str, variant: str) -> str:
+    """One file of the recorded format, written another valid way."""
+    lines = text.splitlines()
+    if variant == "CRLF line ends":
+        return "\r\n".join(lines) + "\r\n"
+    if variant == "byte-order mark":
+        return "\ufeff" + text
+    if variant == "names and values padded":
+        return "\n".join(", ".join(f" {c} " for c in ln.split(",")) for ln in lines) + "\n"
+    if variant == "float values":  # 100.0 for 100, and no newline at the end
+        rows = [",".join(f"{c}.0" if c.isdigit() else c for c in ln.split(",")) for ln in lines[1:]]
+        return "\n".join(lines[:1] + rows)
+    if variant == "columns reversed, one more":
+        rows = [ln.split(",")[::-1] for ln in lines]
+        return "\n".join(",".join(["note" if i == 0 else "x", *cells]) for i, cells in enumerate(rows)) + "\n"
+    if variant == "trailing blank lines":
+        return text + "\n  \n\n"
+    raise ValueError(variant)
+
+
+@pytest.mark.parametrize(
+    "variant",
+    ["CRLF line ends", "byte-order mark", "names and values padded", "float values",
+     "columns reversed, one more", "trailing blank lines"],
+)  # fmt: skip
+def test_valid_variations_of_the_format_import_the_same_frames(games, variant):
+    frames, maps, summary = import_recordings(games, PARAMS)
+    for path in games.iterdir():
+        path.write_bytes(_vary(path.read_text(), variant).encode())
+    frames2, maps2, summary2 = import_recordings(games, PARAMS)
+    assert frames2.equals(frames) and maps2.equals(maps)
+    assert summary2.pop("input_hash") != summary.pop("input_hash") and summary2 == summary
+
+
+def test_maps_may_hold_any_number_of_obstacles(recorded, tmp_path):
+    folder = tmp_path / "rec"
+    for n, k in ((0, 0), (1, 10)):
+        recorded.write_game(folder, n, recorded.success_game())
+        names = [f"obs_{i}_{f}" for i in range(k) for f in ("x", "y", "width", "height")]
+        values = [v for i in range(k) for v in (20 + 35 * i, 250, 30, 30)]
+        (folder / f"map_data_{n:02d}.csv").write_text(
+            ",".join(["goal_x", "goal_y", *names]) + "\n" + ",".join(map(str, [200, 100, *values])) + "\n"
+        )
+    frames, maps, _ = import_recordings(folder, PARAMS)
+    assert maps.n_obstacles.tolist() == [0, 10] and maps.loc[1, "obs_9_x"] == 335
+    assert frames.groupby("episode").size().tolist() == [6, 6]
 
 
 def test_dragged_guide_moves_one_step_so_a_drag_is_not_a_jump(games):
@@ -226,6 +296,8 @@ def test_a_partial_import_is_not_refused_as_changed(games, compose_cfg):
     game.write_text(game.read_text().replace("12:00:00", "12:00:01", 1))
     assert "12:00:01" in game.read_text()
     _check_recordings_unchanged(cfg, raw)  # no error: the game it read is unchanged
-    (games / "game_data_00.csv").write_text((games / "game_data_00.csv").read_text().replace("12:00:00", "12:00:02", 1))
+    (games / "game_data_00.csv").write_text(
+        (games / "game_data_00.csv").read_text().replace("12:00:00", "12:00:02", 1)
+    )
     with pytest.raises(GuidepipeError, match="changed after"):
         _check_recordings_unchanged(cfg, raw)
