@@ -7,9 +7,11 @@ one-paragraph message. Heavy libraries are imported lazily so ``guidepipe --help
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 from guidepipe.errors import ConfigError, GuidepipeError
@@ -113,7 +115,7 @@ def compose(stage: str, overrides: list[str], multirun: bool = False, ranges: bo
     from hydra.core.global_hydra import GlobalHydra
 
     from guidepipe.config import register_configs
-    from guidepipe.validation import check_device, check_known_keys, check_ranges
+    from guidepipe.validation import check_device, check_known_keys, check_ranges, check_root
 
     register_configs()
     GlobalHydra.instance().clear()
@@ -130,6 +132,7 @@ def compose(stage: str, overrides: list[str], multirun: bool = False, ranges: bo
     for cfg in cfgs if ranges else ():  # every value of a sweep, before the first job starts
         check_ranges(cfg)
         check_device(cfg)
+        check_root(cfg)
     return cfgs[0]
 
 
@@ -160,32 +163,64 @@ def group_options(sections: list[str]) -> dict[str, list[str]]:
     return found
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (``kill``, a scheduler cancelling the job) raised like Ctrl-C, so it gets the same clean-up."""
+
+
+def _raise_terminated(signum, frame) -> None:
+    raise Terminated
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """While the stage runs, SIGTERM raises Terminated: its default kills at once, which left the tmp
+    dir of a half-written dataset (a 340 MB obs.npy) and an empty run dir behind. A handler someone
+    else installed (a launcher's) is left alone, and so is SIGTERM outside the stage (an idle worker)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread() or (
+        signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL
+    ):
+        yield
+        return
+    signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def run_stage(cfg) -> dict:
     """Hydra task: build the tracker and call ``stages.<stage>.run``."""
     import importlib
 
     from guidepipe.tracking import make_tracker
 
-    module = importlib.import_module(f"guidepipe.stages.{'all_stages' if cfg.stage == 'all' else cfg.stage}")
     try:
-        return module.run(cfg, make_tracker(cfg))
+        with _sigterm_as_interrupt():
+            module = importlib.import_module(
+                f"guidepipe.stages.{'all_stages' if cfg.stage == 'all' else cfg.stage}"
+            )
+            return module.run(cfg, make_tracker(cfg))
     except GuidepipeError as err:
         if cfg.debug:
             raise
         _remove_empty_run_dir()
         print(f"error: {err}", file=sys.stderr)
         sys.exit(err.exit_code)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as err:
         if cfg.debug:
             raise
         _remove_empty_run_dir()
+        how = "terminated (SIGTERM)" if isinstance(err, Terminated) else "interrupted"
         print(
-            f"\nguidepipe {cfg.stage}: interrupted. Every file is written whole or not at all, so what is "
+            f"\nguidepipe {cfg.stage}: {how}. Every file is written whole or not at all, so what is "
             "there is complete; the same command again reuses it (a training continues from its last "
             "finished epoch with train.resume=true).",
             file=sys.stderr,
         )
-        sys.exit(130)
+        sys.exit(143 if isinstance(err, Terminated) else 130)  # 128 + the signal, as the shell reports it
 
 
 def _remove_empty_run_dir() -> None:

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, OmegaConf
 
+from guidepipe.errors import GuidepipeError
+
 
 @dataclass
 class RewardConfig:
@@ -250,4 +252,14 @@ def env_params(env: EnvConfig, human: HumanConfig):
         **fields,
         rewards=RewardWeights(**{k: getattr(env.rewards, k) for k in RewardWeights.__dataclass_fields__}),
         human=HumanParams(**human_fields),
+    )
+
+
+def no_map_error(section: str, counts_key: str, err: Exception) -> GuidepipeError:
+    """The fix for ``section`` (env or collect_env) settings that admit no map: map sampling gave up
+    (guidepipe.env.maps.NoSolvableMapError); ``counts_key`` is the setting the obstacle count came from."""
+    return GuidepipeError(
+        f"{section}: {err}. Make the map larger ({section}.width, {section}.height), the obstacles fewer or "
+        f"smaller ({counts_key}, {section}.obstacle_min, {section}.obstacle_max), or the player or goal radius "
+        f"smaller ({section}.radius, {section}.goal_radius)."
     )

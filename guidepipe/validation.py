@@ -136,6 +136,12 @@ RULES: tuple[Rule, ...] = (
     within("human.pull_away", 0, 1, "probability of stepping away from the pull"),
     at_least("human.follow_steps", 0, integer=True),
     at_least("human.taut_margin", 0),
+    Rule(
+        "agent.agents",
+        lambda v, _: len(v) > 0,
+        "a non-empty list of agent names, e.g. [baseline,bc] (evaluate plays these)",
+        choice=True,
+    ),
     above("agent.temperature", 0, "1 samples the policy as trained, lower sharpens it"),
     at_least("agent.plan.horizon", 1, "simulated steps after each move", integer=True),
     at_least("agent.plan.rollouts", 1, "simulated continuations per move", integer=True),
@@ -394,3 +400,17 @@ def check_device(cfg: DictConfig) -> None:
         pick_device(str(device))
     except GuidepipeError as err:
         raise ConfigError(str(err)) from None
+
+
+def check_root(cfg: DictConfig) -> None:
+    """paths.root must be a folder or makeable as one: under a file (paths.root=/dev/null), Hydra's
+    run dir failed with a NotADirectoryError traceback."""
+    from pathlib import Path
+
+    root = Path(str(OmegaConf.select(cfg, "paths.root", default=".")))
+    found = next(p for p in (root, *root.parents) if p.exists())  # "." or "/" at the latest
+    if not found.is_dir():
+        raise ConfigError(
+            f"paths.root={root} is not usable: {found} is a file, not a folder. Set paths.root to a folder "
+            "(it is made when missing); every output goes under it."
+        )

@@ -115,3 +115,41 @@ def test_runs_started_together_get_their_own_run_dirs(tmp_path):
     assert all(run.wait(timeout=120) == 0 for run in runs)
     dirs = sorted(p.name for p in (tmp_path / "outputs" / "runs" / "evaluate").iterdir())
     assert len(dirs) == 2 and {d.rsplit("-", 1)[1] for d in dirs} == {str(run.pid) for run in runs}
+
+
+@pytest.mark.parametrize(
+    ("stage", "overrides", "named"),
+    [
+        ("evaluate", ["agent=baseline", "env.width=10", "env.height=10"], "env.width"),
+        ("collect", ["collect.games=2", "collect_env.goal_radius=1000"], "collect_env.goal_radius"),
+    ],
+)
+def test_env_settings_that_admit_no_map_fail_with_the_keys_to_change(stage, overrides, named, tmp_path):
+    """Map sampling looped forever on these (no error, no exit): now one paragraph, exit 1."""
+    result = guidepipe(stage, *overrides, f"paths.root={tmp_path}", "tracking=none")
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    assert "no solvable map" in result.stderr and named in result.stderr
+    assert not (tmp_path / "outputs" / "runs").exists() and not (tmp_path / "data").exists()
+
+
+def test_sigterm_stops_a_stage_like_ctrl_c(tmp_path):
+    """SIGTERM's default killed at once: no note, and the run dir (and any tmp dir) stayed behind."""
+    import signal
+    import time
+
+    args = ["collect", "collect.games=5000", f"paths.root={tmp_path}", "tracking=none"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "guidepipe.cli", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    runs = tmp_path / "outputs" / "runs" / "collect"
+    deadline = time.monotonic() + 60
+    while not (runs.is_dir() and any(runs.iterdir())) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    time.sleep(1.0)  # into the stage: the games are being played
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143 and "terminated (SIGTERM)" in err and "Traceback" not in err
+    assert not (tmp_path / "outputs" / "runs").exists() and not (tmp_path / "data").exists()

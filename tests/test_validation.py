@@ -81,6 +81,7 @@ BAD = [
     ("human.pull_away=2", "human.pull_away"),
     ("human.follow_steps=-1", "human.follow_steps=-1"),
     ("human.taut_margin=-1", "human.taut_margin"),
+    ("agent.agents=[]", "agent.agents=[]"),  # evaluate failed with an IndexError traceback
     ("agent.temperature=0", "agent.temperature=0"),
     ("agent.plan.search=astar", "agent.plan.search=astar"),
     ("agent.plan.hold=-1", "agent.plan.hold=-1"),
@@ -239,6 +240,16 @@ def test_a_missing_device_is_refused_at_compose(device):
 def test_cpu_and_auto_devices():
     assert pick_device("cpu").type == "cpu"
     assert pick_device("auto").type in ("cpu", "cuda")
+
+
+@pytest.mark.parametrize("below", ["", "sub/root"])
+def test_a_root_under_a_file_is_refused_at_compose(tmp_path, below):
+    """Hydra could not make its run dir there: a NotADirectoryError traceback."""
+    (tmp_path / "file").write_text("")
+    root = tmp_path / "file" / below if below else tmp_path / "file"
+    with pytest.raises(ConfigError, match=r"paths.root=.* is a file, not a folder"):
+        compose("collect", [f"paths.root={root}"])
+    compose("collect", [f"paths.root={tmp_path / 'not' / 'made' / 'yet'}"])  # made when missing
 
 
 def test_cli_refuses_zero_epochs_before_any_work(tmp_path):

@@ -95,11 +95,7 @@ def read_processed(directory: str | Path, missing_hint: str = "") -> ProcessedDa
         {k: v for k, v in TRANSITION_COLUMNS.items() if v != "object"},
         str(directory / "transitions.parquet"),
     )
-    bad = ~table["split"].isin(SPLITS).to_numpy()
-    if bad.any():
-        raise GuidepipeError(
-            f"{directory / 'transitions.parquet'}: split '{table['split'].iloc[np.flatnonzero(bad)[0]]}' is not train/val."
-        )
+    _check_split(table, str(directory / "transitions.parquet"))
     obs = _open_obs(directory / "obs.npy")
     expected = (len(table), *meta.get("obs_shape", []))
     if obs.shape != expected or str(obs.dtype) != meta.get("obs_dtype") or len(table) != meta.get("rows"):
@@ -107,8 +103,25 @@ def read_processed(directory: str | Path, missing_hint: str = "") -> ProcessedDa
             f"{directory}: obs.npy has shape {obs.shape} and dtype {obs.dtype}, but meta.json and "
             f"transitions.parquet describe {expected} {meta.get('obs_dtype')}. Delete the folder and run preprocess again."
         )
+    _check_indices(table, str(directory / "transitions.parquet"))
     _check_finite(obs, directory / "obs.npy")
     return ProcessedDataset(directory, obs, table, meta)
+
+
+def _check_split(table: pd.DataFrame, path: str) -> None:
+    bad = np.flatnonzero(~table["split"].isin(SPLITS).to_numpy())
+    if bad.size:
+        raise GuidepipeError(
+            f"{path}: split '{table['split'].iloc[bad[0]]}' at row {bad[0]} is not train or val. The file is "
+            "corrupted; delete the dataset folder and run preprocess again."
+        )
+
+
+def _check_indices(table: pd.DataFrame, path: str) -> None:
+    """Values the trainer indexes with: an action outside 0..4 or a next_index past the last row
+    crashed training with an IndexError traceback after its run dir was made."""
+    schema.check_range(table, "action", 0, 4, path)
+    schema.check_range(table, "next_index", -1, len(table) - 1, path)
 
 
 def _open_obs(path: Path) -> np.ndarray:

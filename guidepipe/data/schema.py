@@ -98,8 +98,12 @@ def check_frame(df: pd.DataFrame, columns: dict[str, str], path: str) -> None:
                 f"{path} has no column '{col}' (columns: {', '.join(map(str, df.columns))}); the file was not "
                 "written by this version of guidepipe. Delete the dataset folder and make it again."
             )
-        if np.dtype(df[col].dtype).kind != np.dtype(dtype).kind:
-            raise GuidepipeError(f"{path}: column '{col}' has dtype {df[col].dtype}, expected {dtype}.")
+        _check_no_missing(df, col, dtype, path)
+        if _kind(df[col].dtype) != np.dtype(dtype).kind:
+            raise GuidepipeError(
+                f"{path}: column '{col}' has dtype {df[col].dtype}, expected {dtype}; the file was not written "
+                "by guidepipe or is corrupted. Delete the dataset folder and make it again."
+            )
         if np.dtype(dtype).kind == "f":
             bad = np.flatnonzero(~np.isfinite(df[col].to_numpy()))
             if bad.size:
@@ -107,6 +111,27 @@ def check_frame(df: pd.DataFrame, columns: dict[str, str], path: str) -> None:
                     f"{path}: column '{col}' is NaN or infinite in {bad.size} row(s), first at row {bad[0]}. "
                     "The file is corrupted; delete the dataset folder and make it again."
                 )
+
+
+def _kind(dtype) -> str:
+    """numpy's kind letter, also for pandas' nullable dtypes (Int32, boolean: what another writer's
+    nullable columns read back as), which np.dtype cannot interpret; "O" for anything else."""
+    try:
+        return np.dtype(getattr(dtype, "numpy_dtype", dtype)).kind
+    except TypeError:
+        return "O"
+
+
+def _check_no_missing(df: pd.DataFrame, col: str, dtype: str, path: str) -> None:
+    """Nulls in an integer or bool column (float columns: the NaN check below names them)."""
+    if np.dtype(dtype).kind == "f":
+        return
+    bad = np.flatnonzero(df[col].isna().to_numpy())
+    if bad.size:
+        raise GuidepipeError(
+            f"{path}: column '{col}' is missing (null) in {bad.size} row(s), first at row {bad[0]}. "
+            "The file is corrupted; delete the dataset folder and make it again."
+        )
 
 
 def check_range(df: pd.DataFrame, col: str, lo: int, hi: int, path: str) -> None:

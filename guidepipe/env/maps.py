@@ -15,6 +15,15 @@ from scipy import ndimage
 
 from guidepipe.env.params import EnvParams, obstacle_sides
 
+# Draws before a map is declared impossible. Sane settings need a handful (at most 6 in 100 maps
+# with 35 obstacles); settings that admit no map (a map smaller than its obstacles or its goal
+# radius) would otherwise loop forever, so they fail after about 1.5 s instead.
+MAX_DRAWS = 200
+
+
+class NoSolvableMapError(ValueError):
+    """The env parameters admit no solvable map (``sample_map`` gave up after ``MAX_DRAWS`` draws)."""
+
 
 @dataclass(frozen=True)
 class Maps:
@@ -77,23 +86,23 @@ def is_solvable(params: EnvParams, start: np.ndarray, goal: np.ndarray, obstacle
 
 def _free_point(params: EnvParams, obstacles: np.ndarray, rng: np.random.Generator) -> np.ndarray | None:
     r = params.radius
+    high_x, high_y = int(params.width - r), int(params.height - r)
+    if high_x < int(r) or high_y < int(r):  # the disc fits nowhere (and rng.integers would refuse the range)
+        return None
     for _ in range(100):
-        p = np.array(
-            [
-                rng.integers(int(r), int(params.width - r) + 1),
-                rng.integers(int(r), int(params.height - r) + 1),
-            ],
-            dtype=float,
-        )
+        p = np.array([rng.integers(int(r), high_x + 1), rng.integers(int(r), high_y + 1)], dtype=float)
         if free_lattice(params, p[:1], p[1:], obstacles)[0, 0]:
             return p
     return None
 
 
 def sample_map(params: EnvParams, n_obstacles: int, rng: np.random.Generator):
-    """One solvable map: (start, goal, obstacles (n_obstacles,4)). Integer coordinates, like the recordings."""
+    """One solvable map: (start, goal, obstacles (n_obstacles,4)). Integer coordinates, like the recordings.
+
+    Raises NoSolvableMapError when ``MAX_DRAWS`` draws give none (the parameters admit no map).
+    """
     low, high = obstacle_sides(params)
-    while True:
+    for _ in range(MAX_DRAWS):
         w = rng.integers(low, high + 1, size=n_obstacles)
         h = rng.integers(low, high + 1, size=n_obstacles)
         x = rng.integers(0, np.maximum(int(params.width) - w, 0) + 1)
@@ -107,6 +116,11 @@ def sample_map(params: EnvParams, n_obstacles: int, rng: np.random.Generator):
             continue
         if is_solvable(params, start, goal, obstacles):
             return start, goal, obstacles
+    raise NoSolvableMapError(
+        f"no solvable map in {MAX_DRAWS} draws on a {params.width:g}x{params.height:g} map with "
+        f"{n_obstacles} obstacle(s) of sides {low}..{high}, player radius {params.radius:g} and goal radius "
+        f"{params.goal_radius:g}: no free start and goal farther apart than the goal radius, joined by a free path"
+    )
 
 
 def sample_maps(params: EnvParams, n: int, seed: int, n_obstacles: int | None = None) -> Maps:

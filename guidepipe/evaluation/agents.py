@@ -73,9 +73,10 @@ def build_agents(cfg: DictConfig, params: EnvParams) -> dict:
                 "these learned names with +plan (lookahead at inference, e.g. afbc-256+plan)."
             )
     if not agents:
+        first = split_name(str(cfg.agent.agents[0]))[0]  # bc+plan plays bc's checkpoint: train bc
         raise GuidepipeError(
             f"none of agent.agents={list(cfg.agent.agents)} has a checkpoint for this dataset, so there is "
-            f"nothing to evaluate; train them first (e.g. {_train_command(cfg, str(cfg.agent.agents[0]))}) "
+            f"nothing to evaluate; train them first (e.g. {_train_command(cfg, first)}) "
             "or add baseline to agent.agents."
         )
     return agents

@@ -24,13 +24,13 @@ from omegaconf import DictConfig, OmegaConf
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-from guidepipe.config import env_params
+from guidepipe.config import env_params, no_map_error
 from guidepipe.data import keys, schema
 from guidepipe.data.importer import find_games, import_recordings, input_hash
 from guidepipe.data.raw import read_manifest, write_raw
 from guidepipe.env.core import reset, step_with_human
 from guidepipe.env.human import human_policy
-from guidepipe.env.maps import Maps, sample_maps, sample_mixed_maps
+from guidepipe.env.maps import Maps, NoSolvableMapError, sample_maps, sample_mixed_maps
 from guidepipe.env.params import STAY, EnvParams
 from guidepipe.errors import GuidepipeError
 from guidepipe.tracking import Tracker, flatten
@@ -98,6 +98,17 @@ def play(params: EnvParams, maps: Maps, guide, seed: int, progress: Progress | N
     return frames.iloc[order].reset_index(drop=True)
 
 
+def _sample_maps(params: EnvParams, c: DictConfig) -> Maps:
+    """The games' maps; settings that admit no map are refused naming the keys to change."""
+    try:
+        if c.obstacle_counts:
+            return sample_mixed_maps(params, int(c.games), int(c.seed), [int(k) for k in c.obstacle_counts])
+        return sample_maps(params, int(c.games), int(c.seed))
+    except NoSolvableMapError as err:
+        counts_key = "collect.obstacle_counts" if c.obstacle_counts else "collect_env.n_obstacles"
+        raise no_map_error("collect_env", counts_key, err) from err
+
+
 def collect_scripted(cfg: DictConfig, console: Console) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     c = cfg.collect
     # Recorded games run up to ~700 frames: collection has its own step limit.
@@ -106,10 +117,7 @@ def collect_scripted(cfg: DictConfig, console: Console) -> tuple[pd.DataFrame, p
         raise GuidepipeError(f"collect.games={c.games}: the scripted source needs at least one game.")
     if not c.skills:
         raise GuidepipeError("collect.skills is empty: the scripted guide needs at least one skill level.")
-    if c.obstacle_counts:
-        maps = sample_mixed_maps(params, int(c.games), int(c.seed), [int(k) for k in c.obstacle_counts])
-    else:
-        maps = sample_maps(params, int(c.games), int(c.seed))
+    maps = _sample_maps(params, c)
     guide = make_guide(params, OmegaConf.to_container(c.skills, resolve=True), int(c.seed))
     columns = (
         TextColumn("{task.description}"),

@@ -10,10 +10,11 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from guidepipe.config import env_params
+from guidepipe.config import env_params, no_map_error
 from guidepipe.data.atomic import atomic_dir
 from guidepipe.data.keys import digest
 from guidepipe.env.human import COLLISION_CAUSES
+from guidepipe.env.maps import NoSolvableMapError
 from guidepipe.evaluation.agents import build_agents, checkpoint_for
 from guidepipe.evaluation.metrics import PAIRED_COLUMNS, format_rate, is_missing, loop_flags, summarize
 from guidepipe.evaluation.rollout import make_suite, play
@@ -99,7 +100,10 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
     """Every agent on every suite (the same games, the same human noise); writes results and GIFs."""
     rows, examples, outcomes, games = [], {}, {}, []
     for k in cfg.evaluate.suites:
-        suite = make_suite(params, int(k), int(cfg.evaluate.games), int(cfg.evaluate.seed))
+        try:
+            suite = make_suite(params, int(k), int(cfg.evaluate.games), int(cfg.evaluate.seed))
+        except NoSolvableMapError as err:
+            raise no_map_error("env", "evaluate.suites", err) from err
         rollouts = {name: play(agent, suite) for name, agent in agents.items()}
         reference = rollouts.get("baseline")
         for name, rollout in rollouts.items():

@@ -22,7 +22,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from guidepipe import representations
 from guidepipe.config import env_params
 from guidepipe.data import keys
-from guidepipe.data.idle import remove_idle
+from guidepipe.data.idle import idle_mask, remove_idle
 from guidepipe.data.importer import find_games, input_hash
 from guidepipe.data.processed import write_processed
 from guidepipe.data.raw import RawDataset, maps_arrays, read_manifest, read_raw
@@ -131,6 +131,12 @@ def build(cfg: DictConfig, raw: RawDataset, target, console: Console) -> dict:
     if len(kept) == 0:
         raise GuidepipeError(
             f"{raw.path}: no frames are left after removing idle frames; collect more games."
+        )
+    if idle_mask(frames).all():  # terminal frames survive idle removal, so kept is not empty
+        raise GuidepipeError(
+            f"{raw.path}: both players STAY in all {len(frames)} frames, so no frame shows a move to learn "
+            "from (only the episodes' last frames would be kept). Collect or import games in which the "
+            "players move, under a new collect.name."
         )
     table = build_transitions(
         kept, float(cfg.collect_env.gamma), float(cfg.preprocess.val_fraction), int(cfg.preprocess.seed)

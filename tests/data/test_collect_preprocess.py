@@ -183,3 +183,21 @@ def test_one_game_is_refused_before_features_are_written(compose_cfg, tmp_path):
         preprocess.run(compose_cfg(*one, "repr=world", stage="preprocess"), NullTracker())
     assert "collect.games" in str(err.value)
     assert not list((tmp_path / "data" / "processed").glob("one-*"))
+
+
+def test_a_dataset_whose_frames_are_all_idle_is_refused(compose_cfg, tmp_path):
+    """Idle removal keeps the frames that end an episode, so an all-idle dataset left a few STAY rows
+    that trained a policy to 100% validation accuracy instead of being refused as empty."""
+    from guidepipe.data.raw import write_raw
+    from guidepipe.env.params import STAY
+
+    named = (*SMALL, "collect.name=idle")
+    collect.run(compose_cfg(*named), NullTracker())
+    raw = read_raw(keys.raw_dir(compose_cfg(*named)))
+    assert raw.frames["terminal"].any()  # some frames survive idle removal
+    frames = raw.frames.assign(robot_action=np.int8(STAY), human_action=np.int8(STAY))
+    manifest = {k: v for k, v in raw.manifest.items() if k not in ("counts", "content_hash")}
+    write_raw(raw.path, frames, raw.maps, manifest)
+    with pytest.raises(GuidepipeError, match="both players STAY in all .* frames"):
+        preprocess.run(compose_cfg(*named, "repr=world", stage="preprocess"), NullTracker())
+    assert not list((tmp_path / "data" / "processed").glob("idle-*"))

@@ -78,6 +78,24 @@ def test_shape_mismatch(tmp_path, table):
         read_processed(tmp_path / "p")
 
 
+@pytest.mark.parametrize(
+    ("column", "value", "named"),
+    [
+        ("action", 9, "'action' has value 9 at row 1"),
+        ("next_index", 10**9, "'next_index' has value 1000000000 at row 1"),
+        ("split", "test", "split 'test' at row 1 is not train or val"),
+    ],
+)
+def test_values_the_trainer_indexes_with_are_checked(tmp_path, table, column, value, named):
+    """An out-of-range action or next_index crashed training with an IndexError traceback."""
+    write_processed(tmp_path / "p", chunks(len(table))[0], (3,), "float32", table, {})
+    changed = table.astype({column: type(value)})
+    changed.loc[1, column] = value
+    changed.to_parquet(tmp_path / "p" / "transitions.parquet", index=False)
+    with pytest.raises(GuidepipeError, match=f"{re.escape(named)}.*delete the dataset folder"):
+        read_processed(tmp_path / "p")
+
+
 def _command_in(message: str) -> list[str]:
     return shlex.split(re.search(r"`guidepipe preprocess ([^`]*)`", message).group(1))
 

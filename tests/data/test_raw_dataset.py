@@ -66,6 +66,22 @@ def test_nan_names_column_and_row(written):
         read_raw(target)
 
 
+@pytest.mark.parametrize(("column", "nullable"), [("t", "Int32"), ("terminal", "boolean")])
+def test_null_in_an_integer_or_bool_column_names_column_and_row(written, column, nullable):
+    """Another writer's nullable column read back as pandas' Int32/boolean: np.dtype raised TypeError."""
+    target, frames = written
+    frames = frames.astype({column: nullable})
+    frames.loc[2, column] = pd.NA
+    frames.to_parquet(target / "frames.parquet", index=False)
+    with pytest.raises(GuidepipeError, match=f"column '{column}' is missing \\(null\\) in 1 row.*row 2"):
+        read_raw(target)
+
+
+def test_nullable_dtypes_without_nulls_pass_the_schema_check(written):
+    _, frames = written
+    schema.check_frames(frames.astype({"t": "Int32", "terminal": "boolean"}), "frames.parquet")
+
+
 def test_out_of_range_action(written):
     target, frames = written
     frames.assign(robot_action=np.int8(7)).to_parquet(target / "frames.parquet", index=False)

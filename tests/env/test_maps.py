@@ -146,3 +146,13 @@ def test_fractional_side_bounds_round_inward():
     maps = sample_maps(params, 50, seed=1, n_obstacles=3)
     sides = maps.obstacles[maps.obstacle_mask][:, 2:]
     assert sides.min() >= 31 and sides.max() <= 40
+
+
+def test_settings_that_admit_no_map_raise_instead_of_looping():
+    """Too small for the goal radius looped forever; narrower than the disc, rng.integers refused the
+    range (ValueError: low >= high). The CLI names the keys to change (tests/test_cli.py)."""
+    from guidepipe.env.maps import NoSolvableMapError
+
+    for params in (EnvParams(width=8), EnvParams(width=10, height=10)):
+        with pytest.raises(NoSolvableMapError, match=r"no solvable map in \d+ draws on a \d+x\d+ map"):
+            sample_maps(params, 2, seed=0, n_obstacles=0)

@@ -69,3 +69,17 @@ def test_a_missing_agent_names_its_checkpoints_on_the_same_data_with_other_setti
     out = capsys.readouterr().out
     assert "no checkpoint for agent 'bc'" in out and "train.epochs: 15 -> 2" in out
     assert "+agent.checkpoints.bc=PATH" in out
+
+
+@pytest.mark.parametrize(("agent", "command"), [("bc+plan", "model=bc"), ("afbc-256+plan", "model=afbc")])
+def test_an_agent_with_lookahead_and_no_checkpoint_names_the_train_command(tmp_path, agent, command):
+    """The error asked to train 'bc+plan' and failed on that name: "'bc+plan' is not a learned agent name"."""
+    from guidepipe.config import env_params
+    from guidepipe.errors import GuidepipeError
+    from guidepipe.evaluation.agents import build_agents
+
+    cfg = compose("evaluate", [f"paths.root={tmp_path}", f"agent.agents=[{agent}]"])
+    with pytest.raises(
+        GuidepipeError, match=f"nothing to evaluate; train them first \\(e.g. guidepipe train {command}"
+    ):
+        build_agents(cfg, env_params(cfg.env, cfg.human))
