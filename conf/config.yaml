@@ -28,9 +28,9 @@ hydra:
     mlflow_parent:  # one MLflow parent run per multirun, a child per job (guidepipe/tracking.py)
       _target_: guidepipe.tracking.MultirunParent
   run:
-    dir: ${paths.root}/${paths.outputs}/runs/${stage}/${now:%Y-%m-%d_%H-%M-%S}-${pid:}  # pid: runs started in the same second must not share a dir (their checkpoints would mix)
+    dir: ${path:${paths.root},${paths.outputs}}/runs/${stage}/${now:%Y-%m-%d_%H-%M-%S}-${pid:}  # pid: runs started in the same second must not share a dir (their checkpoints would mix)
   sweep:
-    dir: ${paths.root}/${paths.outputs}/multirun/${stage}/${now:%Y-%m-%d_%H-%M-%S}-${pid:}  # the launching process's pid, cached (joblib's workers see the same dir)
+    dir: ${path:${paths.root},${paths.outputs}}/multirun/${stage}/${now:%Y-%m-%d_%H-%M-%S}-${pid:}  # the launching process's pid, cached (joblib's workers see the same dir)
     subdir: ${hydra.job.num}
   job:
     chdir: false

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, OmegaConf
@@ -240,6 +241,10 @@ def register_configs() -> None:
     # so a joblib worker resolves the sweep dir the parent run was written to (uncached, it did not)
     if not OmegaConf.has_resolver("pid"):
         OmegaConf.register_new_resolver("pid", lambda: os.getpid(), use_cache=True)
+    # ${path:${paths.root},${paths.outputs}}: joined as paths, so an absolute paths.outputs is taken as
+    # it is (a "/" between the two made "./" + "/tmp/out" the relative ".//tmp/out")
+    if not OmegaConf.has_resolver("path"):
+        OmegaConf.register_new_resolver("path", lambda *parts: str(Path(*map(str, parts))))
 
 
 def env_params(env: EnvConfig, human: HumanConfig):

@@ -153,3 +153,14 @@ def test_sigterm_stops_a_stage_like_ctrl_c(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143 and "terminated (SIGTERM)" in err and "Traceback" not in err
     assert not (tmp_path / "outputs" / "runs").exists() and not (tmp_path / "data").exists()
+
+
+def test_an_absolute_outputs_folder_holds_the_run_dirs(tmp_path):
+    """paths.outputs=/abs once gave the run dir ./abs/runs (the root and the folder were joined with a
+    "/"), so the run's files landed under the working directory while its checkpoints went to /abs."""
+    out = tmp_path / "elsewhere"
+    args = ["evaluate", "agent=baseline", "evaluate.suites=[0]", "evaluate.games=2", "evaluate.gifs=0"]
+    result = guidepipe(*args, f"paths.root={tmp_path / 'root'}", f"paths.outputs={out}", "tracking=none")
+    assert result.returncode == 0, result.stderr
+    assert len(list((out / "runs" / "evaluate").iterdir())) == 1
+    assert not (tmp_path / "root" / out.relative_to("/")).exists()
