@@ -75,8 +75,9 @@ def _config_message(stage: str, err: Exception, overrides: list[str]) -> str:
     detail = re.sub(r" reference_type=\S+", "", detail)  # schema class names say nothing to a user
     detail = re.sub(r" Config search path:.*", "", detail)  # where Hydra looked: noise here
     unknown = re.search(r"Key '[^']+' not in '[^']+' full_key: (\S+)", detail)
-    near = _nearest_key(stage, unknown.group(1), overrides) if unknown else None
-    detail += f" (did you mean {near}?)" if near and near != unknown.group(1) else ""
+    key = unknown.group(1).rstrip(".") if unknown else None  # a top-level key ends the sentence
+    near = _nearest_key(stage, key, overrides) if key else None
+    detail += f" (did you mean {near}?)" if near and near != key else ""
     return (
         f"guidepipe {stage}: the configuration was refused before any work: {detail}. "
         f"Check the spelling and type of the key (`guidepipe {stage} --help` lists every key with its "
@@ -90,22 +91,19 @@ def _nearest_key(stage: str, key: str, overrides: list[str]) -> str | None:
     Called inside the failed compose's Hydra context; the config is composed again from the group
     choices of ``overrides`` (``collect=import``), whose keys are what the user could have meant.
     """
-    import difflib
-
     from hydra import compose as hydra_compose
     from omegaconf import OmegaConf
 
-    from guidepipe.validation import all_keys
+    from guidepipe.validation import all_keys, nearest_key
 
-    choices = [o for o in overrides if "=" in o and "." not in o.split("=", 1)[0] and not o.startswith("+")]
+    groups = {p.name for p in conf_dir().iterdir() if p.is_dir()}  # `epoch=3` is no group choice
+    choices = [o for o in overrides if "=" in o and o.split("=", 1)[0].split("@")[0] in groups]
     try:
         cfg = hydra_compose("config", overrides=[f"stage={stage}", *choices])
     except Exception:  # a bad group choice: no suggestion rather than a second error
         return None
     known = [k for k in all_keys(OmegaConf.to_container(cfg, resolve=False)) if not k.startswith("hydra")]
-    alike = [k for k in known if k.count(".") == key.count(".")]  # same depth
-    near = difflib.get_close_matches(key, alike, n=1)
-    return near[0] if near else None
+    return nearest_key(key, known)
 
 
 def compose(stage: str, overrides: list[str], multirun: bool = False, ranges: bool = True):
@@ -272,7 +270,11 @@ def _main(args: list[str]) -> None:
         return
     stage, rest = args[0], args[1:]
     if stage not in STAGES:
-        print(f"error: unknown stage '{stage}'. Stages: {', '.join(STAGES)}. {USAGE}", file=sys.stderr)
+        import difflib
+
+        near = difflib.get_close_matches(stage, list(STAGES), n=1)
+        hint = f" (did you mean {near[0]}?)" if near else ""
+        print(f"error: unknown stage '{stage}'{hint}. Stages: {', '.join(STAGES)}. {USAGE}", file=sys.stderr)
         sys.exit(2)
     multirun = any(a in ("-m", "--multirun") for a in rest)
     overrides = expand_aliases([a for a in rest if a not in ("-m", "--multirun")])

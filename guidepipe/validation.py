@@ -357,8 +357,6 @@ def unknown_keys(cfg: DictConfig) -> list[str]:
 
 def check_known_keys(cfg: DictConfig) -> None:
     """Raise ConfigError naming every key no stage reads, with the nearest real key."""
-    import difflib
-
     found = unknown_keys(cfg)
     if not found:
         return
@@ -366,15 +364,31 @@ def check_known_keys(cfg: DictConfig) -> None:
     known = all_keys(OmegaConf.to_container(cfg, resolve=False))
     parts = []
     for key in found:
-        alike = [k for k in known if k not in found and k.count(".") == key.count(".")]  # same depth
-        near = difflib.get_close_matches(key, alike, n=1)
-        parts.append(f"{key} (did you mean {near[0]}?)" if near else key)
+        near = nearest_key(key, [k for k in known if k not in found])
+        parts.append(f"{key} (did you mean {near}?)" if near else key)
     raise ConfigError(
         f"{', '.join(parts)} {'is not a key' if len(found) == 1 else 'are not keys'} of the configuration: "
         f"added with +key=value, no stage reads {'it' if len(found) == 1 else 'them'}. Fix the spelling "
         f"and drop the + (`guidepipe {stage} --help` lists every key with its default); + is for "
         "agent.checkpoints.NAME=path."
     )
+
+
+def nearest_key(key: str, known: list[str]) -> str | None:
+    """The real key most like a misspelt one: at the same depth (``collect.gmaes`` -> ``collect.games``),
+    else by its last part anywhere (``epoch`` -> ``train.epochs``; ``games`` -> ``collect.games or
+    evaluate.games``), or None when nothing is close."""
+    import difflib
+
+    alike = [k for k in known if k.count(".") == key.count(".")]
+    near = difflib.get_close_matches(key, alike, n=1)
+    if near:
+        return near[0]
+    leaf = key.rsplit(".", 1)[-1]
+    leaves = {k.rsplit(".", 1)[-1] for k in known}
+    close = difflib.get_close_matches(leaf, sorted(leaves), n=1)
+    matches = [k for k in known if close and k.rsplit(".", 1)[-1] == close[0]]
+    return " or ".join(matches[:3]) if matches else None
 
 
 def all_keys(node: Any, prefix: str = "") -> list[str]:

@@ -164,3 +164,17 @@ def test_an_absolute_outputs_folder_holds_the_run_dirs(tmp_path):
     assert result.returncode == 0, result.stderr
     assert len(list((out / "runs" / "evaluate").iterdir())) == 1
     assert not (tmp_path / "root" / out.relative_to("/")).exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "hint"),
+    [
+        (["train", "epoch=3"], "did you mean train.epochs?"),  # a section's key given at the top level
+        (["train", "+games=3"], "did you mean collect.games or evaluate.games?"),
+        (["train", "collect=import", "collect.pathh=x"], "did you mean collect.path?"),
+        (["trian"], "did you mean train?"),
+    ],
+)
+def test_misspellings_get_the_nearest_real_name(args, hint):
+    result = guidepipe(*args)
+    assert result.returncode == 2 and hint in result.stderr, result.stderr
