@@ -2,8 +2,8 @@
 name: default
 agents: [baseline, oracle, bc, afbc-128, afbc-256, afbc-512]  # learned ones without a checkpoint are skipped with a note
 checkpoints: {}
-greedy: false  # sample from the policy: measured better than argmax on a validation seed (README)
-temperature: 0.5  # sample from pi^(1/T): 0.5 beat 1 (and argmax) on the validation seed (README)
+greedy: false  # sample from the policy: measured better than argmax on a validation seed (docs/results.md)
+temperature: 0.5  # sample from pi^(1/T): 0.5 beat 1 (and argmax) on the validation seed (docs/results.md)
 loop_breaking: false
 # agents named NAME+plan (bc+plan, afbc-256+plan): the learned agent with lookahead at inference, its
 # risky moves vetoed by simulated games (guidepipe/agents/lookahead.py; README "Lookahead")
@@ -14,6 +14,6 @@ plan:
   search: progress  # a risky move is replaced by the one whose simulated games make the most route progress (veto: the safest)
   hold: 5           # each axis move is also simulated held for 5 steps (how the human is walked round a corner)
   margin: 0.0       # route units: moves this close to the best are sampled by the policy; 0: the best
-                    # (validation seed: +0.0 to +2.3 points against 5 on 6 agent/suite pairs, README)
+                    # (validation seed: +0.0 to +2.3 points against 5 on 6 agent/suite pairs, docs/results.md)
   stall: 40         # also search where the human made less than stall_progress route units of progress
   stall_progress: 20.0  # over the last `stall` steps (stall: 0 searches risky proposals only)

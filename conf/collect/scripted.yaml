@@ -2,7 +2,7 @@
 # obstacles, goal radius 12.5), planner guide vs the human model. Validation seed, BC with the route
 # hint: 98 / 85.5 / 77 on 0 / 1 / 3 obstacles against 98 / 81 / 70 for the same number of games on
 # the evaluation's 0/1/3-obstacle maps (env@collect_env=paper collect.obstacle_counts=[0,1,3]):
-# more obstacle encounters per game (README, "Measured results").
+# more obstacle encounters per game (docs/results.md, "What moved the results").
 source: scripted
 name: scripted
 games: 200

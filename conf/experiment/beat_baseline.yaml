@@ -1,5 +1,5 @@
 # @package _global_
-# The best scripted-data setting measured (validation seed 777, README "More and harder scripted
+# The best scripted-data setting measured (validation seed 777, docs/results.md "More scripted
 # data"): the default skill mixture on the recordings' 6-obstacle maps, 600 games instead of 200,
 # lidar with the route hint, BC and AFBC-256. BC 98 / 87.5 / 81 and AFBC-256 98 / 88.5 / 76.5 on
 # 0 / 1 / 3 obstacles, against 98 / 85.5 / 77 for BC on the default 200 games; about 8 minutes on

@@ -2,7 +2,7 @@
 # Scripted data with something for AFBC's filter to filter: half the games by the default expert,
 # half by a reckless guide that cuts corners (no clearance, a carrot 30 units ahead, 3% wrong moves).
 # The reckless games reach the goal in 73% (expert 87.5%) with twice the human collisions. Measured on
-# the validation seed (README, "Data with something to filter"): over three training seeds AFBC-256 is
+# the validation seed (docs/results.md, "Data with something to filter"): over three training seeds AFBC-256 is
 # +1.2 [-1.0, +3.3] points above BC on one obstacle, inside the interval, and BC trained on the expert
 # half alone (a perfect filter) is no better than BC on all of it.
 experiment_name: mixed_demos

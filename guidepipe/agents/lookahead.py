@@ -3,7 +3,7 @@ first moves are vetoed when simulated games say they walk the human into an obst
 
 The learned policies lose most of their games where the demonstrator detoured: they take the short
 way through a narrow gap or along an edge, and the leash drags the human, mid follow-run, into the
-corner (README, "The ceiling of imitation"). A veto that looks ahead catches that before it happens.
+corner (docs/results.md, "The ceiling of imitation"). A veto that looks ahead catches that before it happens.
 Each step the policy proposes a move (sampled from ``pi^(1/T)``, as the plain agent does); the
 planner plays ``rollouts`` simulated continuations of ``horizon`` steps after it, the human drawn
 from the env's human model with the planner's own generator (never the game's), the robot from the
@@ -22,14 +22,14 @@ axis move is also tried held for ``hold`` steps before the policy takes over: wh
 dragging the human into an obstacle's corner, every continuation by the policy fails, and a held move
 is what walks the human around it. Moves scoring within ``margin`` of the best are sampled by the
 policy (the default 0: the best move, the policy breaking ties). ``search="veto"`` keeps only the
-collision rates (the first version; README compares them).
+collision rates (the first version; docs/results.md compares them).
 
 A game where the policy dithers proposes nothing risky and so is never searched; with ``stall`` > 0
 (progress search only) a game whose human made less than ``stall_progress`` route units of progress
 over the last ``stall`` steps is searched too, whatever its proposal.
 
 What it assumes: the robot knows the rules (leash, moves, obstacles: it sees everything) and a
-model of the human, ``human_params`` (evaluate passes the env's own; README measures a mismatch).
+model of the human, ``human_params`` (evaluate passes the env's own; docs/results.md measures a mismatch).
 """
 
 from __future__ import annotations
