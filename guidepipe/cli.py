@@ -74,6 +74,9 @@ def _config_message(stage: str, err: Exception, overrides: list[str]) -> str:
     detail = " ".join(ln for ln in lines if ln and not ln.startswith(("object_type", "To append")))
     detail = re.sub(r" reference_type=\S+", "", detail)  # schema class names say nothing to a user
     detail = re.sub(r" Config search path:.*", "", detail)  # where Hydra looked: noise here
+    missing = _missing_launcher(stage, detail)
+    if missing:
+        return missing
     unknown = re.search(r"Key '[^']+' not in '[^']+' full_key: (\S+)", detail)
     key = unknown.group(1).rstrip(".") if unknown else None  # a top-level key ends the sentence
     near = _nearest_key(stage, key, overrides) if key else None
@@ -83,6 +86,36 @@ def _config_message(stage: str, err: Exception, overrides: list[str]) -> str:
         f"Check the spelling and type of the key (`guidepipe {stage} --help` lists every key with its "
         "default value; add a new key with +key=value only if the stage reads it)."
     )
+
+
+# Launcher plugins that are optional installs: Hydra's config name prefix -> module, pip extra.
+LAUNCHER_PLUGINS = {"submitit_": ("hydra_plugins.hydra_submitit_launcher", "slurm")}
+
+
+def _missing_launcher(stage: str, detail: str) -> str | None:
+    """The message for a launcher whose Hydra plugin is not installed (hydra/launcher=slurm without
+    hydra-submitit-launcher): Hydra only says it cannot load its config, and "check the spelling"
+    sent users looking for a typo in a correct command."""
+    named = re.findall(r"'hydra/launcher/(\w+)'", detail)  # slurm.yaml names submitit_slurm
+    for prefix, (module, extra) in LAUNCHER_PLUGINS.items():
+        plugin = next((n for n in named if n.startswith(prefix)), None)
+        if plugin and not _installed(module):
+            return (
+                f"guidepipe {stage}: the configuration was refused before any work: the launcher "
+                f"needs Hydra's {plugin} plugin, which is not installed here. Install it with "
+                f"`pip install -e '.[{extra}]'` in the checkout (into the environment guidepipe runs "
+                "in), or leave hydra/launcher out to run the jobs one after another on this machine."
+            )
+    return None
+
+
+def _installed(module: str) -> bool:
+    import importlib.util
+
+    try:
+        return importlib.util.find_spec(module) is not None
+    except ModuleNotFoundError:  # its parent package is missing too
+        return False
 
 
 def _nearest_key(stage: str, key: str, overrides: list[str]) -> str | None:

@@ -107,6 +107,21 @@ def test_all_says_that_it_trains_pipeline_models_whatever_model_is_chosen(monkey
     assert capsys.readouterr().out == ""
 
 
+def test_all_says_that_it_plays_pipeline_agents_whatever_agent_is_chosen(monkeypatch, capsys):
+    """`all agent=baseline` evaluated every agent anyway, the learned ones by argmax, without a word."""
+    from guidepipe.data import keys
+    from guidepipe.stages import all_stages
+
+    for chosen in ("agent=baseline", "agent.agents=[baseline,bc]"):
+        monkeypatch.setattr(keys, "hydra_overrides", lambda c=chosen: ["stage=all", c])
+        all_stages._note_agent_choice()
+        note = "note: all evaluates pipeline.evaluate_agents and pipeline.models, not agent.agents"
+        assert f"{note}; {chosen}" in capsys.readouterr().out
+    monkeypatch.setattr(keys, "hydra_overrides", lambda: ["stage=all", "agent.temperature=1.0"])
+    all_stages._note_agent_choice()
+    assert capsys.readouterr().out == ""
+
+
 def test_runs_started_together_get_their_own_run_dirs(tmp_path):
     """Two runs in the same second once shared a run dir, and one copied the other's checkpoint."""
     args = ["evaluate", "agent=baseline", "evaluate.suites=[0]", "evaluate.games=2", "evaluate.gifs=0"]
@@ -178,3 +193,19 @@ def test_an_absolute_outputs_folder_holds_the_run_dirs(tmp_path):
 def test_misspellings_get_the_nearest_real_name(args, hint):
     result = guidepipe(*args)
     assert result.returncode == 2 and hint in result.stderr, result.stderr
+
+
+def _submitit_installed() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("hydra_plugins.hydra_submitit_launcher") is not None
+
+
+@pytest.mark.skipif(_submitit_installed(), reason="the submitit launcher is installed here")
+@pytest.mark.parametrize("launcher", ["slurm", "submitit_slurm"])
+def test_a_launcher_whose_plugin_is_missing_says_what_to_install(launcher, tmp_path):
+    """hydra/launcher=slurm without hydra-submitit-launcher said "check the spelling" of a correct key."""
+    result = guidepipe("train", "-m", f"hydra/launcher={launcher}", f"paths.root={tmp_path}")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "pip install -e '.[slurm]'" in result.stderr and "spelling" not in result.stderr
+    assert not (tmp_path / "outputs").exists()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import html
+import re
 from pathlib import Path
 
 from guidepipe.report.tables import html_table
@@ -17,10 +18,15 @@ img { max-width: 100%; margin: 0.5em; }
 """
 
 
+def inline(text: str) -> str:
+    """Escaped text with the markdown's `code` spans as <code>: the page showed the backticks."""
+    return re.sub(r"`([^`]+)`", r"<code>\1</code>", html.escape(text))
+
+
 def to_html(title: str, intro: str, sections: list) -> str:
     parts = [
         f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
-        f"<style>{STYLE}</style></head><body><h1>{html.escape(title)}</h1><p>{html.escape(intro)}</p>",
+        f"<style>{STYLE}</style></head><body><h1>{html.escape(title)}</h1><p>{inline(intro)}</p>",
     ]
     for name, kind, content in sections:
         parts.append(f"<h2>{html.escape(name)}</h2>")
@@ -39,6 +45,6 @@ def to_html(title: str, intro: str, sections: list) -> str:
                 + "</div>"
             )
         else:
-            parts.append(f"<p>{html.escape(content)}</p>")
+            parts.append(f"<p>{inline(content)}</p>")
     parts.append("</body></html>")
     return "\n".join(parts)

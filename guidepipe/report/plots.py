@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 
 def _save(fig, path: Path) -> Path:
@@ -24,22 +25,28 @@ def accuracy_curves(
     """Accuracy per epoch for each named group of training runs (the paper's Figures 2 and 3): one
     run as its curve; several (training seeds) as their mean with the band from lowest to highest."""
     fig, ax = plt.subplots(figsize=(6, 3.6))
-    for name, histories in groups.items():
-        label = name if len(histories) == 1 else f"{name} ({len(histories)} seeds)"
-        for metric, style in ((key, "-"), ("val_acc", "--")):
-            if metric == "val_acc" and (key != "train_acc" or "val_acc" not in histories[0][0]):
-                continue
-            epochs, low, mean, high = _spread(histories, metric)
-            (line,) = ax.plot(epochs, mean, ls=style, marker="o" if style == "-" else None, ms=3,
-                              label=f"{label} {metric}")  # fmt: skip
-            if len(histories) > 1:
-                ax.fill_between(epochs, low, high, color=line.get_color(), alpha=0.15, lw=0)
+    draw_curves(ax, groups, key)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True, min_n_ticks=1))  # epochs: no 0.96, 0.98, ... ticks
     ax.set_xlabel("epoch")
     ax.set_ylabel("accuracy (%)")
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     return _save(fig, path)
+
+
+def draw_curves(ax, groups: dict[str, list[list[dict]]], key: str = "train_acc") -> None:
+    """The curves of ``accuracy_curves`` on ``ax``. Both curves have markers: a one-epoch run is a
+    single point, and the dashed validation line without one was not drawn at all."""
+    for name, histories in groups.items():
+        label = name if len(histories) == 1 else f"{name} ({len(histories)} seeds)"
+        for metric, style, marker in ((key, "-", "o"), ("val_acc", "--", "s")):
+            if metric == "val_acc" and (key != "train_acc" or "val_acc" not in histories[0][0]):
+                continue
+            epochs, low, mean, high = _spread(histories, metric)
+            (line,) = ax.plot(epochs, mean, ls=style, marker=marker, ms=3, label=f"{label} {metric}")
+            if len(histories) > 1:
+                ax.fill_between(epochs, low, high, color=line.get_color(), alpha=0.15, lw=0)
 
 
 def _spread(histories: list[list[dict]], metric: str) -> tuple[list[int], list, list, list]:

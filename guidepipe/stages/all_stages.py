@@ -80,9 +80,14 @@ def _compare_representations(cfg: DictConfig, tracker, out: Path) -> None:
     print(f"representation comparison: {path}")
 
 
+def _chosen(names: tuple[str, ...]) -> list[str]:
+    """The command line's overrides of the keys ``names`` (empty outside a Hydra run)."""
+    return [o for o in keys.hydra_overrides() or [] if o.split("=", 1)[0] in names]
+
+
 def _note_model_choice() -> None:
     """``all model=bc`` still trains every model of pipeline.models: say so rather than surprise."""
-    chosen = [o for o in keys.hydra_overrides() or [] if o.split("=", 1)[0] in ("model", "model.name")]
+    chosen = _chosen(("model", "model.name"))
     if chosen:
         print(
             f"note: all trains every model of pipeline.models; {chosen[0]} only sets the options the "
@@ -91,8 +96,22 @@ def _note_model_choice() -> None:
         )
 
 
+def _note_agent_choice() -> None:
+    """``all agent=baseline`` still plays pipeline.evaluate_agents and pipeline.models (agent.agents is
+    replaced by them), only greedily: it played every learned agent by argmax without a word."""
+    chosen = _chosen(("agent", "agent.agents"))
+    if chosen:
+        print(
+            "note: all evaluates pipeline.evaluate_agents and pipeline.models, not agent.agents; "
+            f"{chosen[0]} only sets how they play (agent.greedy, agent.temperature, agent.plan, ...). "
+            "To pick the agents, name them: pipeline.evaluate_agents=[baseline] pipeline.models=[bc], "
+            "or run guidepipe evaluate with the agent choice."
+        )
+
+
 def run(cfg: DictConfig, tracker) -> dict:
     _note_model_choice()
+    _note_agent_choice()
     out = run_dir(cfg, "all")
     collect.run(cfg, tracker)
     if cfg.pipeline.reprs:

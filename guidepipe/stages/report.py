@@ -121,7 +121,7 @@ def _write_report(cfg: DictConfig, tmp: Path, results: dict, results_path: Path,
     summary = results.get("seed_summary") or []
     headline = summary or rows  # over training seeds, when evaluate.train_seeds named them
     (tmp / "figures").mkdir()
-    sections = [("Table 1: success rate (%), the paper beside ours", "table", tables.table1(headline))]
+    sections = [_table1_section(headline)]
     if summary:
         sections.append(
             (
@@ -156,9 +156,22 @@ def _write_report(cfg: DictConfig, tmp: Path, results: dict, results_path: Path,
     (tmp / "report.html").write_text(to_html("guidepipe report", intro, sections))
 
 
+def _table1_section(rows: list[dict]) -> tuple:
+    """The paper's Table 1 beside ours; without its suites (evaluate.suites=[3]) a note, not a table
+    of headers only."""
+    title = "Table 1: success rate (%), the paper beside ours"
+    header, body = tables.table1(rows)
+    if body:
+        return (title, "table", (header, body))
+    note = f"None of the paper's suites ({', '.join(tables.PAPER_TABLE1)}) was played"
+    return (title, "text", f"{note}; `evaluate.suites=[0,1,3]` plays them.")
+
+
 def _training_sections(cfg: DictConfig, tmp: Path, plots, learned: dict | None = None) -> list:
     """Figures 2 and 3 and the training table, from the checkpoints of the evaluated agents (every
-    checkpoint under outputs/checkpoints/ for results that do not name theirs)."""
+    checkpoint under outputs/checkpoints/ for results older than the ``learned_agents`` key)."""
+    if learned == {}:  # baseline and oracle only: the checkpoints on disk were not what played
+        return [("Training runs", "text", "No learned agent played in this evaluation.")]
     runs = training_runs(cfg, learned)
     if learned:
         used = {source["run"]: source.get("dataset", "?") for source in learned.values()}
@@ -246,24 +259,32 @@ def _critic_width(model: dict) -> str:
 
 
 def _representation_sections(cfg: DictConfig) -> list:
+    """The representation comparison, one line per representation and agent (``pipeline.models``
+    may hold more than BC), titled with the data and games it was measured on: those can differ
+    from the evaluation the rest of the report shows."""
     path = Path(cfg.paths.root) / cfg.paths.outputs / "experiments" / "representations.json"
     if not path.exists():
         return [("Representations", "text", "Not run yet: `guidepipe all experiment=representations`.")]
-    rows = json.loads(path.read_text())["rows"]
-    header = [
-        "repr",
-        "BC val acc %",
-        *[f"success {s}" for s in sorted({k for r in rows for k in r["success"]})],
-    ]
+    comparison = json.loads(path.read_text())
+    rows = comparison["rows"]
+    suites = sorted({k for r in rows for k in r["success"]})
+    header = ["repr", "agent", "val acc %", *[f"success {s}" for s in suites]]
     body = [
         [
             r["repr"],
+            r.get("agent", "bc"),
             f"{100 * r['val_acc']:.1f}",
-            *[tables.rate_cell(r["success"].get(s)) for s in sorted({k for x in rows for k in x["success"]})],
+            *[tables.rate_cell(r["success"].get(s)) for s in suites],
         ]
         for r in rows
     ]
-    return [("Representations (paper: lidar best)", "table", (header, body))]
+    context = comparison.get("context") or {}
+    measured = (
+        f"; data {context['dataset']}, {context['games']} games per suite, suite seed {context['evaluate_seed']}"
+        if {"dataset", "games", "evaluate_seed"} <= set(context)
+        else ""
+    )
+    return [(f"Representations (paper: lidar best{measured})", "table", (header, body))]
 
 
 def _gif_sections(run_dir: Path, tmp: Path) -> list:

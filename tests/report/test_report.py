@@ -162,6 +162,48 @@ def test_training_curves_of_a_checkpoint_outside_outputs_checkpoints(compose_cfg
     assert (tmp_path / "outputs" / "report" / "figures" / "afbc_accuracy.png").stat().st_size > 0
 
 
+def test_a_baseline_only_evaluation_shows_no_training_runs(compose_cfg, tmp_path, results_file):
+    """`evaluate agent=baseline` then `report` listed every checkpoint on disk (dataset "?") and drew
+    them all in Figures 2 and 3, though none of them had played."""
+    from guidepipe.algos.checkpoint import FORMAT, VERSION, atomic_save
+
+    model = {"name": "afbc", "filter": "exp", "critic_width": 256, "hidden": [8], "beta": 1.0, "w_max": 20.0}
+    ckpt = {"format": FORMAT, "version": VERSION, "model": model, "representation": {"name": "lidar"},
+            "history": [{"epoch": 1, "train_acc": 0.6, "val_acc": 0.5}]}  # fmt: skip
+    atomic_save(ckpt, tmp_path / "outputs" / "checkpoints" / "afbc-w256-lidar-aaa" / "last.pt")
+    results = json.loads(results_file.read_text())
+    results["rows"] = [r for r in results["rows"] if r["agent"] == "baseline"]
+    results_file.write_text(json.dumps(results | {"learned_agents": {}}))
+    cfg = compose_cfg(f"report.results={results_file}", "report.dir=outputs/report", stage="report")
+    report.run(cfg, NullTracker())
+    out = tmp_path / "outputs" / "report"
+    md = (out / "report.md").read_text()
+    assert "afbc-w256-lidar-aaa" not in md and "No learned agent played" in md
+    assert not (out / "figures" / "afbc_accuracy.png").exists()
+
+
+def test_representation_table_names_each_agent_and_the_data_it_was_measured_on(
+    compose_cfg, tmp_path, results_file
+):
+    """With pipeline.models=[bc,afbc-128] the table had two `world` lines under "BC val acc %", and
+    it never said that it may come from other data than the evaluation above it."""
+    success = {"0-obs": _row("x", "0-obs", 0, 150)}
+    rows = [
+        {"repr": "world", "agent": "bc", "val_acc": 0.61, "success": success},
+        {"repr": "world", "agent": "afbc-128", "val_acc": 0.64, "success": success},
+    ]
+    context = {"dataset": "scripted-mixed", "collect_hash": "abc", "evaluate_seed": 7, "games": 200}
+    path = tmp_path / "outputs" / "experiments" / "representations.json"
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps({"context": context, "rows": rows}))
+    cfg = compose_cfg(f"report.results={results_file}", "report.dir=outputs/report", stage="report")
+    report.run(cfg, NullTracker())
+    section = (tmp_path / "outputs" / "report" / "report.md").read_text().split("## Representations")[1]
+    assert "data scripted-mixed, 200 games per suite, suite seed 7" in section.splitlines()[0]
+    assert "| repr | agent | val acc % | success 0-obs |" in section
+    assert "| world | bc | 61.0 | 75.0 [" in section and "| world | afbc-128 | 64.0 | 75.0 [" in section
+
+
 def test_training_table_names_the_appended_features():
     from guidepipe.stages.report import repr_label
 
@@ -244,3 +286,39 @@ def test_training_figures_group_the_seeds_of_one_agent(tmp_path):
 
     with Image.open(path) as image:
         assert image.size[0] > 100
+
+
+def test_a_one_epoch_run_draws_its_validation_point():
+    """train.epochs=1: the dashed val_acc line had no marker, so its single point was not drawn."""
+    import matplotlib.pyplot as plt
+
+    from guidepipe.report.plots import draw_curves
+
+    fig, ax = plt.subplots()
+    draw_curves(ax, {"bc lidar": [[{"epoch": 1, "train_acc": 0.6, "val_acc": 0.4}]]})
+    lines = {line.get_label(): line for line in ax.get_lines()}
+    plt.close(fig)
+    assert set(lines) == {"bc lidar train_acc", "bc lidar val_acc"}
+    assert all(line.get_marker() not in (None, "", "None", " ") for line in lines.values())
+    assert list(lines["bc lidar val_acc"].get_ydata()) == [40.0]
+
+
+def test_the_html_page_shows_code_spans_as_code_not_backticks():
+    from guidepipe.report.html import to_html
+
+    page = to_html("t", "env `paper` & <more>", [("R", "text", "Not run yet: `guidepipe all`.")])
+    assert "env <code>paper</code> &amp; &lt;more&gt;" in page
+    assert "<code>guidepipe all</code>" in page and "`" not in page
+
+
+def test_table1_without_the_papers_suites_is_a_note_not_an_empty_table(compose_cfg, tmp_path):
+    """evaluate.suites=[3]: Table 1 was a header line with no rows under it."""
+    path = tmp_path / "results.json"
+    rows = [_row("baseline", "3-obs", 3, 150)]
+    path.write_text(json.dumps({"env": "paper", "human": "h", "games": 200, "seed": 1, "rows": rows}))
+    cfg = compose_cfg(f"report.results={path}", "report.dir=outputs/report", stage="report")
+    report.run(cfg, NullTracker())
+    md = (tmp_path / "outputs" / "report" / "report.md").read_text()
+    table1 = md.split("## Table 1")[1].split("## ")[0]
+    assert "| suite | paper baseline |" not in table1
+    assert "None of the paper's suites (0-obs, 1-obs) was played" in table1
