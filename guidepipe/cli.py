@@ -303,10 +303,10 @@ def _main(args: list[str]) -> None:
         return
     stage, rest = args[0], args[1:]
     if stage not in STAGES:
-        import difflib
+        from guidepipe.validation import nearest_key
 
-        near = difflib.get_close_matches(stage, list(STAGES), n=1)
-        hint = f" (did you mean {near[0]}?)" if near else ""
+        near = nearest_key(stage, list(STAGES))
+        hint = f" (did you mean {near}?)" if near else ""
         print(f"error: unknown stage '{stage}'{hint}. Stages: {', '.join(STAGES)}. {USAGE}", file=sys.stderr)
         sys.exit(2)
     multirun = any(a in ("-m", "--multirun") for a in rest)

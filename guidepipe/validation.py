@@ -422,7 +422,12 @@ def check_root(cfg: DictConfig) -> None:
     from pathlib import Path
 
     root = Path(str(OmegaConf.select(cfg, "paths.root", default=".")))
-    found = next(p for p in (root, *root.parents) if p.exists())  # "." or "/" at the latest
+    try:
+        found = next(p for p in (root, *root.parents) if p.exists())  # "." or "/" at the latest
+    except OSError as err:  # a parent that cannot be read
+        raise ConfigError(
+            f"paths.root={root} is not usable ({err}); set paths.root to a folder you can write."
+        ) from None
     if not found.is_dir():
         raise ConfigError(
             f"paths.root={root} is not usable: {found} is a file, not a folder. Set paths.root to a folder "

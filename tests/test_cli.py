@@ -196,9 +196,9 @@ def test_misspellings_get_the_nearest_real_name(args, hint):
 
 
 def _submitit_installed() -> bool:
-    import importlib.util
+    from guidepipe.cli import LAUNCHER_PLUGINS, _installed
 
-    return importlib.util.find_spec("hydra_plugins.hydra_submitit_launcher") is not None
+    return _installed(LAUNCHER_PLUGINS["submitit_"][0])
 
 
 @pytest.mark.skipif(_submitit_installed(), reason="the submitit launcher is installed here")

@@ -81,7 +81,7 @@ def check_widths(text: str, path: Path) -> None:
     column) and renames a second ``P1_X`` to ``P1_X.1``. Blank lines are skipped, as pandas does, and
     trailing commas of the header alone are allowed."""
     rows = csv.reader(io.StringIO(text), skipinitialspace=True)
-    header = [h.strip() for h in next(rows, [])]
+    header = [h.strip() for h in next((f for f in rows if "".join(f).strip()), [])]  # blank lines first
     named = len(header)
     while named and not header[named - 1]:
         named -= 1

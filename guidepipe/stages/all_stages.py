@@ -101,9 +101,14 @@ def _note_agent_choice() -> None:
     replaced by them), only greedily: it played every learned agent by argmax without a word."""
     chosen = _chosen(("agent", "agent.agents"))
     if chosen:
+        effect = (
+            "is replaced by them"
+            if chosen[0].startswith("agent.agents")
+            else "only sets how they play (agent.greedy, agent.temperature, agent.plan, ...)"
+        )
         print(
             "note: all evaluates pipeline.evaluate_agents and pipeline.models, not agent.agents; "
-            f"{chosen[0]} only sets how they play (agent.greedy, agent.temperature, agent.plan, ...). "
+            f"{chosen[0]} {effect}. "
             "To pick the agents, name them: pipeline.evaluate_agents=[baseline] pipeline.models=[bc], "
             "or run guidepipe evaluate with the agent choice."
         )

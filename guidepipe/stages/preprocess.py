@@ -118,6 +118,11 @@ def build(cfg: DictConfig, raw: RawDataset, target, console: Console) -> dict:
     rep = representations.build(cfg.repr, params)
     frames = raw.frames.sort_values(["episode", "t"], kind="stable").reset_index(drop=True)
     frames["_row"] = np.arange(len(frames))
+    if idle_mask(frames).all():  # checked before removal: the episodes' terminal frames would survive it
+        raise GuidepipeError(
+            f"{raw.path}: both players STAY in all {len(frames)} frames, so no frame shows a move to learn "
+            "from. Collect or import games in which the players move, under a new collect.name."
+        )
     kept, removed = remove_idle(frames) if cfg.preprocess.remove_idle else (frames, 0)
     kept_rows = kept.pop("_row").to_numpy()
     past = None
@@ -131,12 +136,6 @@ def build(cfg: DictConfig, raw: RawDataset, target, console: Console) -> dict:
     if len(kept) == 0:
         raise GuidepipeError(
             f"{raw.path}: no frames are left after removing idle frames; collect more games."
-        )
-    if idle_mask(frames).all():  # terminal frames survive idle removal, so kept is not empty
-        raise GuidepipeError(
-            f"{raw.path}: both players STAY in all {len(frames)} frames, so no frame shows a move to learn "
-            "from (only the episodes' last frames would be kept). Collect or import games in which the "
-            "players move, under a new collect.name."
         )
     table = build_transitions(
         kept, float(cfg.collect_env.gamma), float(cfg.preprocess.val_fraction), int(cfg.preprocess.seed)

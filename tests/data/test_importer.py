@@ -194,13 +194,15 @@ def _vary(text: str, variant: str) -> str:
         return "\n".join(",".join(["note" if i == 0 else "x", *cells]) for i, cells in enumerate(rows)) + "\n"
     if variant == "trailing blank lines":
         return text + "\n  \n\n"
+    if variant == "leading blank line":
+        return "\n" + text
     raise ValueError(variant)
 
 
 @pytest.mark.parametrize(
     "variant",
     ["CRLF line ends", "byte-order mark", "names and values padded", "float values",
-     "columns reversed, one more", "trailing blank lines"],
+     "columns reversed, one more", "trailing blank lines", "leading blank line"],
 )  # fmt: skip
 def test_valid_variations_of_the_format_import_the_same_frames(games, variant):
     frames, maps, summary = import_recordings(games, PARAMS)
