@@ -118,7 +118,8 @@ def build(cfg: DictConfig, raw: RawDataset, target, console: Console) -> dict:
     rep = representations.build(cfg.repr, params)
     frames = raw.frames.sort_values(["episode", "t"], kind="stable").reset_index(drop=True)
     frames["_row"] = np.arange(len(frames))
-    if idle_mask(frames).all():  # checked before removal: the episodes' terminal frames would survive it
+    # before removal (the episodes' terminal frames would survive it); also catches zero frames
+    if idle_mask(frames).all():
         raise GuidepipeError(
             f"{raw.path}: both players STAY in all {len(frames)} frames, so no frame shows a move to learn "
             "from. Collect or import games in which the players move, under a new collect.name."
@@ -133,10 +134,6 @@ def build(cfg: DictConfig, raw: RawDataset, target, console: Console) -> dict:
             frames[["human_x", "human_y"]].to_numpy(np.float64),
             rep.options.history,
         )[kept_rows]
-    if len(kept) == 0:
-        raise GuidepipeError(
-            f"{raw.path}: no frames are left after removing idle frames; collect more games."
-        )
     table = build_transitions(
         kept, float(cfg.collect_env.gamma), float(cfg.preprocess.val_fraction), int(cfg.preprocess.seed)
     )
