@@ -65,28 +65,44 @@ def pull_feasible(
     ``angles`` angles). Near walls and in narrow corridors some pulls are impossible. Only points
     where ``where`` (ny, nx) is True are tested (the others are False).
     """
-    gx, gy = np.meshgrid(xs, ys)
-    points = np.stack([gx.ravel(), gy.ravel()], axis=1)
-    out = np.zeros((4, points.shape[0]), dtype=bool)
-    if where is not None:
-        out[:, ~where.ravel()] = True  # mark as done, cleared below
+    # Every test but the obstacles' is separable in x and y, so it runs on the (ny, nx) grid from
+    # 1-D arrays; only points whose leash could reach an obstacle are gathered and tested one by one.
+    # The arithmetic per point is the same as ``h + leash * (cos, sin)`` on the gathered points.
+    out = np.zeros((4, ys.size, xs.size), dtype=bool)
+    pending = np.ones((ys.size, xs.size), dtype=bool) if where is None else where.astype(bool)
+    m, r = params.wall_margin, params.radius
+    rects = geometry.Rects(
+        *(v[:, None] for v in (obstacles[:, 0], obstacles[:, 1])),
+        *(v[:, None] for v in (obstacles[:, 0] + obstacles[:, 2], obstacles[:, 1] + obstacles[:, 3])),
+        np.ones((obstacles.shape[0], 1), dtype=bool),
+    )  # one map's rectangles as (K,1) bounds: they broadcast against the gathered points
     base = np.array([np.pi, 0.0, -np.pi / 2, np.pi / 2])  # LEFT, RIGHT, UP, DOWN (y grows downward)
     offsets = sorted(np.linspace(-0.7, 0.7, angles), key=abs)  # straight pulls first: most succeed
     for a in range(4):
+        todo = pending.copy()  # the points without a pull yet
         for off in offsets:
-            todo = np.flatnonzero(~out[a])  # only the points without a pull yet
-            h = points[todo]
-            r = h + params.leash * np.array([np.cos(base[a] + off), np.sin(base[a] + off)])
-            ok = ~geometry.disc_outside_map(r, params.wall_margin, params.width, params.height)
-            if obstacles.shape[0]:
-                rects = np.broadcast_to(obstacles[None], (todo.size, *obstacles.shape))
-                mask = np.ones(rects.shape[:2], dtype=bool)
-                ok &= ~geometry.disc_hits_rects(r, params.radius, rects, mask)
-                sub = np.flatnonzero(ok)
-                ok[sub] = ~geometry.segment_hits_rects(h[sub], r[sub], rects[sub], mask[sub])
-            out[a, todo] = ok
-    if where is not None:
-        out[:, ~where.ravel()] = False
+            step = params.leash * np.array([np.cos(base[a] + off), np.sin(base[a] + off)])
+            rx, ry = xs + step[0], ys + step[1]
+            inside_x = ~((rx < m) | (rx > params.width - m))
+            inside_y = ~((ry < m) | (ry > params.height - m))
+            ok = todo & inside_y[:, None] & inside_x[None, :]
+            # The leash segment and the robot's disc lie in the box spanned by human and robot spot,
+            # widened by the radius (and a unit of slack): outside it no rectangle can be hit.
+            lo_x, hi_x = np.minimum(xs, rx) - r - 1.0, np.maximum(xs, rx) + r + 1.0
+            lo_y, hi_y = np.minimum(ys, ry) - r - 1.0, np.maximum(ys, ry) + r + 1.0
+            near = np.zeros_like(ok)
+            for x, y, w, h in obstacles:
+                near |= ((lo_y < y + h) & (hi_y > y))[:, None] & ((lo_x < x + w) & (hi_x > x))[None, :]
+            i, j = np.nonzero(ok & near)
+            if i.size:
+                human = np.stack([xs[j], ys[i]], axis=1)
+                robot = human + step
+                hit = geometry.disc_hits(robot, r, rects)
+                clear = np.flatnonzero(~hit)
+                hit[clear] = geometry.segment_hits(human[clear], robot[clear], rects)
+                ok[i[hit], j[hit]] = False
+            out[a] |= ok
+            todo &= ~ok
     return out.reshape(4, ys.size, xs.size)
 
 
@@ -98,14 +114,20 @@ def _grid_graph(
     push_cost: float,
     run: int = 1,
 ) -> sparse.csr_matrix:
-    """Directed graph over the free points: weight of a->b = length x mean node cost, times
+    """The reversed directed graph over the free points (row b, column a for the move a->b, so a
+    Dijkstra from the goal runs on it as it is): weight of a->b = length x mean node cost, times
     ``push_cost`` where the move from a cannot be pulled (the human only gets there by chance).
 
     With ``run`` > 1, a pull also carries the human ``run`` steps straight on, even through points
-    where no pull is possible (its follow steps): those edges let the plan reach such places."""
+    where no pull is possible (its follow steps): those edges let the plan reach such places.
+
+    Built row by row as CSR directly: every move is a fixed offset on the grid, so each offset gives
+    one (ny, nx) layer of in-edges, and the layers in order of falling offset are each row's columns
+    in rising order (the arrays ``.T.tocsr()`` of the forward graph would give; edge order decides
+    Dijkstra's ties).
+    """
     ny, nx = free.shape
-    index = np.arange(ny * nx).reshape(ny, nx)
-    rows, cols, weights = [], [], []
+    layers = []  # (flat offset b - a, valid (ny, nx) at b, weight (ny, nx) at b)
     for di, dj, length in _NEIGHBOURS:
         a = (slice(max(0, -di), ny - max(0, di)), slice(max(0, -dj), nx - max(0, dj)))
         b = (slice(max(0, di), ny - max(0, -di)), slice(max(0, dj), nx - max(0, -dj)))
@@ -117,21 +139,31 @@ def _grid_graph(
             moves = ([_AXIS[(0, dj)]] if dj else []) + ([_AXIS[(di, 0)]] if di else [])
             can = np.all([pullable[m][a] for m in moves], axis=0)
             w = np.where(can, w, w * push_cost)
-        rows.append(index[a][ok])
-        cols.append(index[b][ok])
-        weights.append(w[ok])
+        layers.append(_layer(free.shape, b, di * nx + dj, ok, w))
     if pullable is not None and run > 1:
         for (di, dj), move in _AXIS.items():  # a pull carries the human ``run`` steps (its follow run)
-            _add_run(free, cost, spacing, pullable[move], di, dj, run, (rows, cols, weights))
-    r, c, w = (np.concatenate(v) for v in (rows, cols, weights))
-    # Every (a, b) pair appears once (one offset each), so csr_matrix sums no duplicates.
-    return sparse.csr_matrix((w, (r, c)), shape=(ny * nx, ny * nx))
+            layers.append(_run_layer(free, cost, spacing, pullable[move], di, dj, run))
+    layers.sort(key=lambda layer: -layer[0])
+    # Every (a, b) pair appears once (one offset each): no duplicates to sum.
+    valid = np.stack([layer[1].ravel() for layer in layers], axis=1)  # (N, E)
+    weight = np.stack([layer[2].ravel() for layer in layers], axis=1)
+    source = np.arange(ny * nx, dtype=np.int32)[:, None] - np.array([layer[0] for layer in layers], np.int32)
+    indptr = np.concatenate([[0], np.cumsum(valid.sum(axis=1))]).astype(np.int32)
+    return sparse.csr_matrix((weight[valid], source[valid], indptr), shape=(ny * nx, ny * nx))
 
 
-def _add_run(free, cost, spacing, pull_ok, di, dj, run, out) -> None:
+def _layer(shape, b, offset, ok, w) -> tuple[int, np.ndarray, np.ndarray]:
+    """One offset's in-edges laid out at their destination b (a slice of the grid)."""
+    valid = np.zeros(shape, dtype=bool)
+    weight = np.zeros(shape)
+    valid[b] = ok
+    weight[b] = w
+    return offset, valid, weight
+
+
+def _run_layer(free, cost, spacing, pull_ok, di, dj, run) -> tuple[int, np.ndarray, np.ndarray]:
     """Edges a -> a + run*(di,dj) where a pull is possible at a and every point of the run is free."""
     ny, nx = free.shape
-    index = np.arange(ny * nx).reshape(ny, nx)
     si, sj = di * run, dj * run
     a = (slice(max(0, -si), ny - max(0, si)), slice(max(0, -sj), nx - max(0, sj)))
     ok = pull_ok[a] & free[a]
@@ -141,9 +173,7 @@ def _add_run(free, cost, spacing, pull_ok, di, dj, run, out) -> None:
         ok &= free[sub]
         total += cost[sub]
     b = (slice(a[0].start + si, a[0].stop + si), slice(a[1].start + sj, a[1].stop + sj))
-    out[0].append(index[a][ok])
-    out[1].append(index[b][ok])
-    out[2].append((run * spacing * total / (run + 1))[ok])
+    return _layer(free.shape, b, si * nx + sj, ok, run * spacing * total / (run + 1))
 
 
 def plan_one(
@@ -166,7 +196,7 @@ def plan_one(
         depth = np.clip((clearance - obstacle_gap(params, xs, ys, obstacles)) / clearance, 0.0, 1.0)
     cost = 1.0 + ZONE_WEIGHT * depth * np.ones(free.shape)
     pullable = pull_feasible(params, xs, ys, obstacles, where=free) if pulls else None
-    graph = _grid_graph(free, cost, params.step_size, pullable, PUSH_COST, params.human.follow_steps + 1)
+    reverse = _grid_graph(free, cost, params.step_size, pullable, PUSH_COST, params.human.follow_steps + 1)
     near_goal = (xs[None, :] - goal[0]) ** 2 + (ys[:, None] - goal[1]) ** 2 <= params.goal_radius**2
     sources = np.flatnonzero(near_goal & free)
     n = free.size
@@ -174,7 +204,7 @@ def plan_one(
         return xs, ys, np.full(free.shape, np.inf), np.arange(n)
     # Search backwards from the goal: distances and predecessors of the reversed graph.
     dist, pred, _ = csgraph.dijkstra(
-        graph.T.tocsr(), directed=True, indices=sources, min_only=True, return_predecessors=True
+        reverse, directed=True, indices=sources, min_only=True, return_predecessors=True
     )
     nxt = np.where(pred >= 0, pred, np.arange(n))
     return xs, ys, dist.reshape(free.shape), nxt
@@ -264,13 +294,17 @@ def visible(
     a: np.ndarray, b: np.ndarray, obstacles: np.ndarray, mask: np.ndarray, width: float = 0.0
 ) -> np.ndarray:
     """True where segment a->b (B,2) crosses no obstacle; with ``width`` > 0 also its two side lines."""
-    ok = ~geometry.segment_hits_rects(a, b, obstacles, mask)
+    return _visible(a, b, geometry.Rects.of(obstacles, mask), width)
+
+
+def _visible(a: np.ndarray, b: np.ndarray, rects: geometry.Rects, width: float) -> np.ndarray:
+    ok = ~geometry.segment_hits(a, b, rects)
     if width > 0:
         d = b - a
         norm = np.maximum(np.linalg.norm(d, axis=1, keepdims=True), geometry.EPS)
         side = width * np.stack([-d[:, 1], d[:, 0]], axis=1) / norm
         for s in (side, -side):
-            ok &= ~geometry.segment_hits_rects(a + s, b + s, obstacles, mask)
+            ok &= ~geometry.segment_hits(a + s, b + s, rects)
     return ok
 
 
@@ -306,7 +340,8 @@ def carrot(
     tested = np.arange(m)[None, :] <= first_raw[:, None]
     game, node = np.nonzero(tested)
     seen = np.ones((n, m), dtype=bool)
-    seen[game, node] = visible(human[game], path[game, node], obstacles[game], mask[game], los_width)
+    rects = geometry.Rects.of(obstacles, mask).take(game)  # the batch's bounds once, then per pair
+    seen[game, node] = _visible(human[game], path[game, node], rects, los_width)
     seen = np.cumprod(seen, axis=1).astype(bool)
     seen[:, 0] = True
     first_far = np.where(np.any(far & seen, axis=1), np.argmax(far & seen, axis=1), m)

@@ -122,3 +122,88 @@ def test_carrot_tests_only_the_nodes_it_needs_and_finds_the_same_point(n_obstacl
     for ahead, width in ((8.0, params.radius), (rng.uniform(0.0, 30.0, 40), 0.0)):
         args = (params, f, human, maps.goal, maps.obstacles, maps.obstacle_mask, ahead, width)
         np.testing.assert_array_equal(planning.carrot(*args), _carrot_testing_every_node(*args))
+
+
+def _pulls_point_by_point(params, xs, ys, obstacles, angles=5):
+    """pull_feasible's rule written out per point and angle (the reference for its grid version)."""
+    out = np.zeros((4, ys.size, xs.size), dtype=bool)
+    rects, mask = obstacles[None], np.ones((1, len(obstacles)), dtype=bool)
+    base = np.array([np.pi, 0.0, -np.pi / 2, np.pi / 2])
+    for a in range(4):
+        for i, y in enumerate(ys):
+            for j, x in enumerate(xs):
+                human = np.array([[x, y]])
+                for off in np.linspace(-0.7, 0.7, angles):
+                    robot = human + params.leash * np.array([np.cos(base[a] + off), np.sin(base[a] + off)])
+                    if geometry.disc_outside_map(robot, params.wall_margin, params.width, params.height)[0]:
+                        continue
+                    if len(obstacles) and (
+                        geometry.disc_hits_rects(robot, params.radius, rects, mask)[0]
+                        or geometry.segment_hits_rects(human, robot, rects, mask)[0]
+                    ):
+                        continue
+                    out[a, i, j] = True
+                    break
+    return out
+
+
+@pytest.mark.parametrize("n_obstacles", [0, 1, 3])
+def test_pull_feasible_matches_the_rule_point_by_point(n_obstacles):
+    params = EnvParams(
+        width=120.0,
+        height=90.0,
+        leash=20.0,
+        step_size=6.0,
+        wall_margin=2.0,
+        obstacle_min=15.0,
+        obstacle_max=30.0,
+        goal_radius=10.0,
+    )
+    maps = sample_maps(params, 3, seed=n_obstacles, n_obstacles=n_obstacles)
+    for b in range(3):
+        obstacles = maps.obstacles[b][maps.obstacle_mask[b]]
+        xs, ys = planning.lattice(params, maps.start[b])
+        fast = planning.pull_feasible(params, xs, ys, obstacles)
+        assert np.array_equal(fast, _pulls_point_by_point(params, xs, ys, obstacles))
+        assert 0 < fast.sum() < fast.size  # walls (and obstacles) rule some pulls out
+        free = planning.free_lattice(params, xs, ys, obstacles)
+        assert np.array_equal(planning.pull_feasible(params, xs, ys, obstacles, where=free), fast & free)
+
+
+def test_grid_graph_holds_exactly_the_lattice_moves():
+    """Every edge of the reversed graph is a free 8-neighbour move (no corner cutting) or a pulled
+    run of follow_steps + 1 steps, with its weight, and the columns of each row are sorted."""
+    free = np.ones((7, 9), dtype=bool)
+    free[3, 4] = free[1, 1] = False
+    rng = np.random.default_rng(0)
+    cost = 1.0 + rng.random(free.shape)
+    pullable = rng.random((4, *free.shape)) < 0.7
+    run = 3
+    reverse = planning._grid_graph(free, cost, 2.0, pullable, 8.0, run)
+    assert reverse.has_sorted_indices
+    ny, nx = free.shape
+    expected = {}
+    for i in range(ny):
+        for j in range(nx):
+            if not free[i, j]:
+                continue
+            for di, dj, length in planning._NEIGHBOURS:
+                ti, tj = i + di, j + dj
+                if not (0 <= ti < ny and 0 <= tj < nx) or not free[ti, tj]:
+                    continue
+                if di and dj and not (free[i, tj] and free[ti, j]):
+                    continue
+                moves = ([planning._AXIS[(0, dj)]] if dj else []) + ([planning._AXIS[(di, 0)]] if di else [])
+                w = length * 2.0 * 0.5 * (cost[i, j] + cost[ti, tj])
+                expected[(ti * nx + tj, i * nx + j)] = w if all(pullable[m][i, j] for m in moves) else w * 8.0
+            for (di, dj), move in planning._AXIS.items():
+                cells = [(i + k * di, j + k * dj) for k in range(run + 1)]
+                if pullable[move][i, j] and all(0 <= a < ny and 0 <= c < nx and free[a, c] for a, c in cells):
+                    ti, tj = cells[-1]
+                    expected[(ti * nx + tj, i * nx + j)] = (
+                        run * 2.0 * sum(cost[a, c] for a, c in cells) / (run + 1)
+                    )
+    coo = reverse.tocoo()
+    got = {(int(r), int(c)): float(w) for r, c, w in zip(coo.row, coo.col, coo.data)}
+    assert got.keys() == expected.keys()
+    assert all(got[k] == pytest.approx(expected[k], rel=1e-12) for k in expected)
