@@ -204,6 +204,6 @@ def test_grid_graph_holds_exactly_the_lattice_moves():
                         run * 2.0 * sum(cost[a, c] for a, c in cells) / (run + 1)
                     )
     coo = reverse.tocoo()
-    got = {(int(r), int(c)): float(w) for r, c, w in zip(coo.row, coo.col, coo.data)}
+    got = {(int(r), int(c)): float(w) for r, c, w in zip(coo.row, coo.col, coo.data, strict=True)}
     assert got.keys() == expected.keys()
     assert all(got[k] == pytest.approx(expected[k], rel=1e-12) for k in expected)
