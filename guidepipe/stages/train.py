@@ -5,7 +5,8 @@ Checkpoints go to the run dir (Hydra's output dir) and, for reuse, to a config-a
 the hash covers the collect, collect_env, human, repr, preprocess, model and train sections. That
 folder's ``last.pt`` is refreshed every epoch (``train.resume=true`` continues from it) and its
 ``best.pt`` is written only when training finishes, so a complete ``best.pt`` means "this model was
-trained on this data with this config": a second run skips training (``train.force=true`` retrains)
+trained on this data with this config": a second run skips training (``train.force=true`` retrains;
+a best.pt that cannot be loaded, truncated or corrupted, is trained again and replaced, with a note)
 and ``evaluate`` finds the checkpoint from its config alone.
 """
 
@@ -89,6 +90,28 @@ def _skip(cfg: DictConfig, tracker, stable: Path) -> dict:
     return {**summary, "checkpoint": str(stable / "best.pt"), "skipped": True}
 
 
+def _loads(best: Path) -> bool:
+    """Whether ``best`` reads back as a checkpoint; if not (truncated, corrupted, foreign or of
+    another format version) a note says it is being replaced and the model is trained again.
+
+    Reading a best.pt is cheap (its weights only; the optimizer state is in last.pt)."""
+    from guidepipe.algos.checkpoint import load_checkpoint
+    from guidepipe.errors import GuidepipeError
+
+    try:
+        load_checkpoint(best)
+    except GuidepipeError as err:
+        cause = err.__cause__  # torch's own error for a truncated or corrupted file: its first sentence
+        reason = (
+            f"{type(cause).__name__}: {str(cause).split('. ')[0]}"
+            if cause is not None
+            else str(err).split(";")[0]
+        )
+        print(f"note: {best} cannot be loaded ({' '.join(reason.split())}); training again to replace it.")
+        return False
+    return True
+
+
 def _log_reused(cfg: DictConfig, tracker, stable: Path, summary: dict) -> None:
     """A run for the reused model too, so a sweep's parent has a child per width, trained or not.
 
@@ -124,7 +147,7 @@ def run(cfg: DictConfig, tracker) -> dict:
 
     stable = checkpoint_dir(cfg)
     force = bool(cfg.train.get("force", False))
-    if (stable / "best.pt").exists() and not force and not cfg.train.resume:
+    if (stable / "best.pt").exists() and not force and not cfg.train.resume and _loads(stable / "best.pt"):
         return _skip(cfg, tracker, stable)
     dataset = load_processed(cfg)
     run_dir = _run_dir(cfg)
