@@ -5,7 +5,8 @@ With ``pipeline.reprs`` set (experiment=representations: world, egocentric, pixe
 those representations is prepared, trained and evaluated first, and the comparison goes to
 outputs/experiments/representations.json. Rows of earlier comparisons on the same data and the
 same evaluation games are kept beside the new ones, so ``pipeline.reprs=[pixel]`` adds pixel to a
-table that already holds the others.
+table that already holds the others; a row is replaced only by one of the same representation
+settings (``repr.route``, ``repr.n_rays``, ...) and agent.
 """
 
 from __future__ import annotations
@@ -22,16 +23,16 @@ from guidepipe.stages import collect, evaluate, preprocess, report, train
 from guidepipe.stages.variants import with_model, with_repr
 
 
-def _train_all(cfg: DictConfig, tracker) -> dict[str, dict]:
-    """Every model of pipeline.models, at each of evaluate.train_seeds when it names seeds (the
-    result of the first seed is returned for each model)."""
+def _train_all(cfg: DictConfig, tracker) -> dict[str, dict[int, dict]]:
+    """Every model of pipeline.models, at each of evaluate.train_seeds when it names seeds (else at
+    train.seed); each model's results by training seed."""
     preprocess.run(cfg, tracker)
     configs = [with_train_seed(cfg, s) for s in train_seeds(cfg)] or [cfg]
-    trained = {}
+    trained: dict[str, dict[int, dict]] = {}
     for seeded in configs:
         for name in cfg.pipeline.models:
             fit = train.run(with_model(seeded, name), tracker)
-            trained.setdefault(name, fit)
+            trained.setdefault(name, {})[int(seeded.train.seed)] = fit
     return trained
 
 
@@ -51,12 +52,32 @@ def comparison_context(cfg: DictConfig) -> dict:
     }
 
 
+def row_key(row: dict) -> tuple[str, str]:
+    """What a comparison row stands for: the representation's settings (``repr.route=false`` and
+    ``true`` are two rows, its seeds one) and the agent. Rows from before the settings were recorded
+    are keyed by the representation's name alone, apart from every row that has them."""
+    settings = row.get("repr_settings") or {"unrecorded": row["repr"]}
+    return json.dumps(settings, sort_keys=True), row["agent"]
+
+
 def merge_rows(previous: dict, context: dict, rows: list[dict]) -> list[dict]:
-    """New rows, after the earlier rows of the same context whose (repr, agent) was not re-run."""
+    """New rows, after the earlier rows of the same context whose settings and agent were not re-run."""
     if previous.get("context") != context:
         return rows
-    new = {(r["repr"], r["agent"]) for r in rows}
-    return [r for r in previous.get("rows", []) if (r["repr"], r["agent"]) not in new] + rows
+    new = {row_key(r) for r in rows}
+    return [r for r in previous.get("rows", []) if row_key(r) not in new] + rows
+
+
+def comparison_row(repr_name: str, settings: dict, name: str, fits: dict[int, dict], success: dict) -> dict:
+    """One line of the representation comparison. Its validation accuracy is the mean over the
+    training seeds its success was averaged over (the seed summary's), not the first seed's."""
+    played = {int(s) for r in success.values() for s in str(r.get("train_seeds") or "").split(",") if s}
+    seeds = sorted(played & set(fits)) or sorted(fits)[:1]
+    val_acc = sum(float(fits[s]["best_val_acc"]) for s in seeds) / len(seeds)
+    return {
+        "repr": repr_name, "repr_settings": settings, "agent": name, "val_acc": val_acc,
+        "val_acc_seeds": seeds, "success": success,
+    }  # fmt: skip
 
 
 def _compare_representations(cfg: DictConfig, tracker, out: Path) -> None:
@@ -65,13 +86,12 @@ def _compare_representations(cfg: DictConfig, tracker, out: Path) -> None:
         variant = with_repr(cfg, repr_name)
         trained = _train_all(variant, tracker)
         result = _evaluate(variant, tracker, ["baseline", *cfg.pipeline.models], out / f"repr-{repr_name}")
-        for name, fit in trained.items():
+        settings = report.repr_settings(variant.repr)
+        for name, fits in trained.items():
             # over evaluate.train_seeds when set: the mean over seeds
             played = result.get("seed_summary") or result["results"]
             success = {r["suite"]: r for r in played if r["agent"] == name}
-            rows.append(
-                {"repr": repr_name, "agent": name, "val_acc": fit["best_val_acc"], "success": success}
-            )
+            rows.append(comparison_row(repr_name, settings, name, fits, success))
     path = Path(cfg.paths.root) / cfg.paths.outputs / "experiments" / "representations.json"
     context = comparison_context(cfg)
     previous = json.loads(path.read_text()) if path.exists() else {}

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from dataclasses import asdict, fields
 from pathlib import Path
 
 from omegaconf import DictConfig
@@ -17,6 +18,8 @@ from guidepipe.data.atomic import atomic_dir
 from guidepipe.errors import GuidepipeError
 from guidepipe.report import tables
 from guidepipe.report.html import to_html
+from guidepipe.representations import REGISTRY
+from guidepipe.representations.base import OPTIONAL, Options
 
 
 def find_results(cfg: DictConfig) -> Path:
@@ -83,23 +86,37 @@ def training_runs(cfg: DictConfig, learned: dict | None = None) -> dict[str, dic
             "history": ckpt.get("history", []),
             "repr": repr_label(ckpt.get("representation", {})),
             "settings": _settings_but_seed(ckpt.get("config", {})),  # equal for the seeds of one agent
+            "seed": (ckpt.get("config") or {}).get("train", {}).get("seed"),  # None: not recorded
         }
     return runs
 
 
 def repr_label(representation: dict) -> str:
-    """``lidar+route``: the representation's name and the appended features it was trained with."""
-    options = representation.get("options", {})
+    """``lidar+route``: the representation's name and the appended features it was trained with,
+    then the options it uses that are not the defaults: ``lidar+route (n_rays=180)``."""
+    name, options = representation.get("name", "?"), representation.get("options", {})
     extras = [
-        name
-        for name, on in (
+        label
+        for label, on in (
             ("route", options.get("route")),
             (f"history{options.get('history')}", options.get("history")),
             ("clearance", options.get("human_clearance")),
         )
         if on
     ]
-    return "+".join([representation.get("name", "?"), *extras])
+    defaults = {f.name: f.default for f in fields(Options)}
+    uses = REGISTRY[name].uses if name in REGISTRY else ()
+    changed = [f"{k}={options[k]:g}" for k in uses if k in options and options[k] != defaults[k]]
+    return "+".join([name, *extras]) + (f" ({', '.join(changed)})" if changed else "")
+
+
+def repr_settings(repr_cfg) -> dict:
+    """The settings of the ``repr`` section that change the features (the representation's name,
+    the options it uses and the appended features): what tells two representation rows apart."""
+    options = asdict(Options.from_cfg(repr_cfg))
+    name = str(repr_cfg.name)
+    uses = REGISTRY[name].uses if name in REGISTRY else tuple(options)
+    return {"name": name, "options": {k: options[k] for k in (*uses, *OPTIONAL)}}
 
 
 def run(cfg: DictConfig, tracker) -> dict:
@@ -208,6 +225,7 @@ def _training_sections(cfg: DictConfig, tmp: Path, plots, learned: dict | None =
             "repr",
             "filter",
             "critic width",
+            "train seed",
             "epochs",
             "best train acc %",
             "best val acc %",
@@ -219,15 +237,24 @@ def _training_sections(cfg: DictConfig, tmp: Path, plots, learned: dict | None =
                 r["repr"],
                 r["model"]["filter"],
                 _critic_width(r["model"]),
+                "?" if r.get("seed") is None else str(r["seed"]),
                 str(len(r["history"])),
                 f"{100 * max(h['train_acc'] for h in r['history']):.1f}",
                 f"{100 * max(h['val_acc'] for h in r['history']):.1f}",
             ]
-            for n, r in runs.items()
+            for n, r in sorted(runs.items(), key=_seed_order)
             if r["history"]
         ]
         sections.append(("Training runs", "table", (header, body)))
     return sections
+
+
+def _seed_order(item: tuple[str, dict]) -> tuple:
+    """Training table order: the seeds of one agent (equal but for the seed) side by side, by seed;
+    folders are named after a hash, which scattered them."""
+    name, run = item
+    seed = run.get("seed")
+    return (name.rsplit("-", 1)[0], run.get("settings", ""), seed is not None, seed or 0, name)
 
 
 def _by_agent(runs: dict[str, dict]) -> dict[str, list[list[dict]]]:
@@ -268,12 +295,14 @@ def _representation_sections(cfg: DictConfig) -> list:
     comparison = json.loads(path.read_text())
     rows = comparison["rows"]
     suites = sorted({k for r in rows for k in r["success"]})
-    header = ["repr", "agent", "val acc %", *[f"success {s}" for s in suites]]
+    seeded = any(max((x.get("n_seeds") or 1 for x in r["success"].values()), default=1) > 1 for r in rows)
+    val_header = "val acc % (mean over the seeds)" if seeded else "val acc %"
+    header = ["repr", "agent", val_header, *[f"success {s}" for s in suites]]
     body = [
         [
-            r["repr"],
+            _comparison_repr(r),
             r.get("agent", "bc"),
-            f"{100 * r['val_acc']:.1f}",
+            _comparison_val_acc(r),
             *[tables.rate_cell(r["success"].get(s)) for s in suites],
         ]
         for r in rows
@@ -285,6 +314,25 @@ def _representation_sections(cfg: DictConfig) -> list:
         else ""
     )
     return [(f"Representations (paper: lidar best{measured})", "table", (header, body))]
+
+
+def _comparison_repr(row: dict) -> str:
+    """``lidar+route``, from the settings the row was measured with; rows written before those were
+    recorded say so rather than pass for the default settings."""
+    if row.get("repr_settings"):
+        return repr_label(row["repr_settings"])
+    return f"{row['repr']} (settings not recorded)"
+
+
+def _comparison_val_acc(row: dict) -> str:
+    """The validation accuracy, over the same training seeds as the row's success (``x 3 seeds``);
+    rows written before that were the first seed's alone: named so."""
+    cell = f"{100 * row['val_acc']:.1f}"
+    seeds = row.get("val_acc_seeds")
+    if seeds is not None:
+        return cell + (f" x {len(seeds)} seeds" if len(seeds) > 1 else "")
+    played = [x for x in row["success"].values() if (x.get("n_seeds") or 1) > 1]
+    return f"{cell} (seed {str(played[0]['train_seeds']).split(',')[0]} only)" if played else cell
 
 
 def _gif_sections(run_dir: Path, tmp: Path) -> list:

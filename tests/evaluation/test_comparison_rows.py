@@ -1,6 +1,6 @@
 """Rows of the representation comparison merge with earlier rows of the same data and games."""
 
-from guidepipe.stages.all_stages import merge_rows
+from guidepipe.stages.all_stages import comparison_row, merge_rows
 
 CONTEXT = {"dataset": "scripted", "collect_hash": "abc", "evaluate_seed": 1, "games": 200}
 
@@ -23,3 +23,36 @@ def test_rows_of_other_data_or_games_are_dropped():
 
 def test_a_file_without_context_is_replaced():
     assert merge_rows({"rows": [row("world", 0.5)]}, CONTEXT, [row("lidar", 0.6)]) == [row("lidar", 0.6)]
+
+
+def settings(name="lidar", route=True, n_rays=360):
+    options = {"n_rays": n_rays, "max_range": 400 / 3, "history": 0, "human_clearance": False, "route": route}
+    return {"name": name, "options": options}
+
+
+def test_rows_of_other_repr_settings_are_kept_apart_and_labelled():
+    """A lidar row of repr.route=false was replaced by (or sat unnamed beside) a lidar+route row."""
+    from guidepipe.stages.report import _comparison_repr
+
+    def measured(val_acc, **repr_options):
+        return row("lidar", val_acc) | {"repr_settings": settings(**repr_options)}
+
+    previous = {"context": CONTEXT, "rows": [measured(0.5, route=False), measured(0.6), row("lidar", 0.4)]}
+    merged = merge_rows(previous, CONTEXT, [measured(0.7), measured(0.3, n_rays=180)])
+    # the same settings are replaced (one row over seeds); other settings and an unrecorded row stay
+    assert [r["val_acc"] for r in merged] == [0.5, 0.4, 0.7, 0.3]
+    assert [_comparison_repr(r) for r in merged] == [
+        "lidar", "lidar (settings not recorded)", "lidar+route", "lidar+route (n_rays=180)",
+    ]  # fmt: skip
+
+
+def test_validation_accuracy_is_the_mean_over_the_seeds_of_the_success():
+    """Its validation accuracy was the first seed's, while its success was the mean over seeds."""
+    fits = {0: {"best_val_acc": 0.6}, 1: {"best_val_acc": 0.7}, 2: {"best_val_acc": 0.8}}
+    over_seeds = {"0-obs": {"success_rate": 0.5, "n_seeds": 2, "train_seeds": "0,2"}}
+    got = comparison_row("lidar", settings(), "bc", fits, over_seeds)
+    assert got["val_acc"] == 0.7 and got["val_acc_seeds"] == [0, 2]
+    one = comparison_row(
+        "lidar", settings(), "bc", {3: {"best_val_acc": 0.65}}, {"0-obs": {"success_rate": 1}}
+    )
+    assert one["val_acc"] == 0.65 and one["val_acc_seeds"] == [3]

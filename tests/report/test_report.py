@@ -131,9 +131,40 @@ def test_training_table_lists_the_evaluated_checkpoints_and_their_dataset(
     cfg = compose_cfg(f"report.results={results_file}", "report.dir=outputs/report", stage="report")
     report.run(cfg, NullTracker())
     md = (tmp_path / "outputs" / "report" / "report.md").read_text()
-    assert "| afbc-w256-lidar-aaa | scripted-lidar-123 | lidar | exp | 256 | 2 | 70.0 | 66.0 |" in md
-    assert "| bc-lidar-ccc | scripted-lidar-123 | lidar | none | - | 2 | 70.0 | 66.0 |" in md  # no critic
+    assert "| afbc-w256-lidar-aaa | scripted-lidar-123 | lidar | exp | 256 | ? | 2 | 70.0 | 66.0 |" in md
+    assert "| bc-lidar-ccc | scripted-lidar-123 | lidar | none | - | ? | 2 | 70.0 | 66.0 |" in md  # no critic
     assert "afbc-w256-lidar-bbb" not in md and "Learned agents trained on: `scripted-lidar-123`" in md
+
+
+def test_training_table_tells_the_seeds_of_one_agent_apart(compose_cfg, tmp_path, results_file):
+    """evaluate.train_seeds=[0,1,2]: three bc lines that differed only in their folder's hash."""
+    from guidepipe.algos.checkpoint import FORMAT, VERSION, atomic_save
+
+    model = {"name": "bc", "filter": "none", "critic_width": 256, "hidden": [8], "beta": 1.0, "w_max": 20.0}
+    learned = {}
+    for seed, folder in ((2, "bc-lidar-aaa"), (0, "bc-lidar-bbb"), (1, "bc-lidar-ccc")):
+        history = [{"epoch": 1, "train_acc": 0.6 + seed / 100, "val_acc": 0.5 + seed / 100}]
+        config = {"model": model, "train": {"seed": seed, "epochs": 1}}
+        ckpt = {"format": FORMAT, "version": VERSION, "model": model, "history": history, "config": config,
+                "representation": {"name": "lidar"}}  # fmt: skip
+        atomic_save(ckpt, tmp_path / "outputs" / "checkpoints" / folder / "last.pt")
+        learned[f"bc@seed{seed}"] = {"checkpoint": f"{folder}/best.pt", "run": folder, "dataset": "d-1"}
+    results = json.loads(results_file.read_text())
+    results_file.write_text(json.dumps(results | {"learned_agents": learned}))
+    cfg = compose_cfg(f"report.results={results_file}", "report.dir=outputs/report", stage="report")
+    report.run(cfg, NullTracker())
+    out = tmp_path / "outputs" / "report"
+    md = (out / "report.md").read_text().split("## Training runs")[1]
+    assert "| run | dataset | repr | filter | critic width | train seed | epochs |" in md
+    lines = [line for line in md.splitlines() if line.startswith("| bc-lidar-")]
+    assert lines == [  # side by side, in seed order
+        "| bc-lidar-bbb | d-1 | lidar | none | - | 0 | 1 | 60.0 | 50.0 |",
+        "| bc-lidar-ccc | d-1 | lidar | none | - | 1 | 1 | 61.0 | 51.0 |",
+        "| bc-lidar-aaa | d-1 | lidar | none | - | 2 | 1 | 62.0 | 52.0 |",
+    ]
+    html = (out / "report.html").read_text()
+    assert "<th>train seed</th>" in html
+    assert "<td>bc-lidar-ccc</td><td>d-1</td><td>lidar</td><td>none</td><td>-</td><td>1</td>" in html
 
 
 def test_training_curves_of_a_checkpoint_outside_outputs_checkpoints(compose_cfg, tmp_path, results_file):
@@ -158,7 +189,7 @@ def test_training_curves_of_a_checkpoint_outside_outputs_checkpoints(compose_cfg
     cfg = compose_cfg(f"report.results={results_file}", "report.dir=outputs/report", stage="report")
     report.run(cfg, NullTracker())
     md = (tmp_path / "outputs" / "report" / "report.md").read_text()
-    assert f"| {run_dir.name} | d-1 | lidar | exp | 256 | 2 | 80.0 | 70.0 |" in md  # last.pt's history
+    assert f"| {run_dir.name} | d-1 | lidar | exp | 256 | ? | 2 | 80.0 | 70.0 |" in md  # last.pt's history
     assert (tmp_path / "outputs" / "report" / "figures" / "afbc_accuracy.png").stat().st_size > 0
 
 
@@ -188,9 +219,13 @@ def test_representation_table_names_each_agent_and_the_data_it_was_measured_on(
     """With pipeline.models=[bc,afbc-128] the table had two `world` lines under "BC val acc %", and
     it never said that it may come from other data than the evaluation above it."""
     success = {"0-obs": _row("x", "0-obs", 0, 150)}
+    world = {
+        "name": "world",
+        "options": {"max_obstacles": 6, "history": 0, "human_clearance": False, "route": False},
+    }
     rows = [
-        {"repr": "world", "agent": "bc", "val_acc": 0.61, "success": success},
-        {"repr": "world", "agent": "afbc-128", "val_acc": 0.64, "success": success},
+        {"repr": "world", "repr_settings": world, "agent": "bc", "val_acc": 0.61, "success": success},
+        {"repr": "world", "repr_settings": world, "agent": "afbc-128", "val_acc": 0.64, "success": success},
     ]
     context = {"dataset": "scripted-mixed", "collect_hash": "abc", "evaluate_seed": 7, "games": 200}
     path = tmp_path / "outputs" / "experiments" / "representations.json"
@@ -204,6 +239,47 @@ def test_representation_table_names_each_agent_and_the_data_it_was_measured_on(
     assert "| world | bc | 61.0 | 75.0 [" in section and "| world | afbc-128 | 64.0 | 75.0 [" in section
 
 
+def test_representation_rows_name_their_settings_and_the_seeds_of_their_val_acc(
+    compose_cfg, tmp_path, results_file
+):
+    """Rows of one representation with other settings looked alike (`lidar`), and over training seeds
+    the val acc was the first seed's beside the mean success over seeds."""
+    over_seeds = {"0-obs": _row("x", "0-obs", 0, 150, n_seeds=3, train_seeds="0,1,2")}
+    one_seed = {"0-obs": _row("x", "0-obs", 0, 140)}
+
+    def lidar(route, **extra):
+        options = {
+            "n_rays": 360,
+            "max_range": 400 / 3,
+            "history": 0,
+            "human_clearance": False,
+            "route": route,
+        }
+        return {"name": "lidar", "options": options | extra}
+
+    rows = [
+        {"repr": "lidar", "repr_settings": lidar(False), "agent": "bc", "val_acc": 0.6,
+         "val_acc_seeds": [0, 1, 2], "success": over_seeds},
+        {"repr": "lidar", "repr_settings": lidar(True, n_rays=180), "agent": "bc", "val_acc": 0.7,
+         "val_acc_seeds": [0], "success": one_seed},
+        {"repr": "lidar", "agent": "bc", "val_acc": 0.5, "success": over_seeds},  # written before settings
+    ]  # fmt: skip
+    path = tmp_path / "outputs" / "experiments" / "representations.json"
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps({"context": {}, "rows": rows}))
+    cfg = compose_cfg(f"report.results={results_file}", "report.dir=outputs/report", stage="report")
+    report.run(cfg, NullTracker())
+    out = tmp_path / "outputs" / "report"
+    section = (out / "report.md").read_text().split("## Representations")[1]
+    assert "| repr | agent | val acc % (mean over the seeds) |" in section
+    assert "| lidar | bc | 60.0 x 3 seeds | 75.0 [" in section and "n=200 x 3 seeds |" in section
+    assert "| lidar+route (n_rays=180) | bc | 70.0 | 70.0 [" in section
+    assert "| lidar (settings not recorded) | bc | 50.0 (seed 0 only) | 75.0 [" in section
+    html = (out / "report.html").read_text()
+    assert "<td>lidar+route (n_rays=180)</td><td>bc</td><td>70.0</td>" in html
+    assert "<th>val acc % (mean over the seeds)</th>" in html
+
+
 def test_training_table_names_the_appended_features():
     from guidepipe.stages.report import repr_label
 
@@ -211,6 +287,10 @@ def test_training_table_names_the_appended_features():
     assert repr_label({"name": "world", "options": {"route": False, "history": 2}}) == "world+history2"
     assert repr_label({"name": "pixel", "options": {}}) == "pixel"
     assert repr_label({}) == "?"
+    # the options a representation uses, where they are not the defaults (other ones it does not use)
+    assert repr_label(
+        {"name": "lidar", "options": {"n_rays": 180, "max_range": 100.0, "pixel_width": 9}}
+    ) == ("lidar (n_rays=180, max_range=100)")
 
 
 def test_report_names_a_broken_or_stale_latest_run(compose_cfg, tmp_path):
