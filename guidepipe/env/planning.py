@@ -224,11 +224,15 @@ class FieldBatch:
     points: np.ndarray  # (N,2) coordinates of every node
     spacing: float
 
-    def node(self, pos: np.ndarray) -> np.ndarray:
-        """(B,) global index of the lattice node nearest to each game's position ``pos`` (B,2)."""
-        j = np.clip(np.rint((pos[:, 0] - self.x0) / self.spacing), 0, self.nx - 1).astype(np.int64)
-        i = np.clip(np.rint((pos[:, 1] - self.y0) / self.spacing), 0, self.ny - 1).astype(np.int64)
-        return self.offset + i * self.nx + j
+    def node(self, pos: np.ndarray, games: np.ndarray | None = None) -> np.ndarray:
+        """(B,) global index of the lattice node nearest to each game's position ``pos`` (B,2);
+        with ``games`` (indices), ``pos`` holds the positions of those games only."""
+        x0, y0, nx, ny, offset = (self.x0, self.y0, self.nx, self.ny, self.offset)
+        if games is not None:
+            x0, y0, nx, ny, offset = x0[games], y0[games], nx[games], ny[games], offset[games]
+        j = np.clip(np.rint((pos[:, 0] - x0) / self.spacing), 0, nx - 1).astype(np.int64)
+        i = np.clip(np.rint((pos[:, 1] - y0) / self.spacing), 0, ny - 1).astype(np.int64)
+        return offset + i * nx + j
 
     def distance(self, pos: np.ndarray) -> np.ndarray:
         """(B,) planned distance at arbitrary positions: the nearest lattice node's, plus the offset to it.
@@ -236,14 +240,19 @@ class FieldBatch:
         Where the nearest node is blocked, the best of its 3x3 neighbourhood is used.
         """
         idx = self.node(pos)
-        near = self.dist[idx] + np.linalg.norm(self.points[idx] - pos, axis=1)
-        best = np.full(pos.shape[0], np.inf)
-        for di in (-1, 0, 1):
-            for dj in (-1, 0, 1):
-                other = self.node(pos + self.spacing * np.array([dj, di], dtype=float))
-                best = np.minimum(best, self.dist[other] + np.linalg.norm(self.points[other] - pos, axis=1))
-        best = np.where(np.isfinite(self.dist[idx]), near, best)
-        return best
+        out = self.dist[idx] + np.linalg.norm(self.points[idx] - pos, axis=1)
+        blocked = np.flatnonzero(~np.isfinite(self.dist[idx]))
+        if blocked.size:
+            at = pos[blocked]
+            best = np.full(blocked.size, np.inf)
+            for di in (-1, 0, 1):
+                for dj in (-1, 0, 1):
+                    other = self.node(at + self.spacing * np.array([dj, di], dtype=float), blocked)
+                    best = np.minimum(
+                        best, self.dist[other] + np.linalg.norm(self.points[other] - at, axis=1)
+                    )
+            out[blocked] = best
+        return out
 
     def path(self, pos: np.ndarray, n_nodes: int) -> np.ndarray:
         """(B, n_nodes+1, 2) the planned path from each position's node, following ``next``."""
@@ -298,13 +307,28 @@ def visible(
 
 
 def _visible(a: np.ndarray, b: np.ndarray, rects: geometry.Rects, width: float) -> np.ndarray:
-    ok = ~geometry.segment_hits(a, b, rects)
+    ok = np.ones(a.shape[0], dtype=bool)
+    # A segment (and its side lines) stays in the box of its ends widened by ``width``: only the
+    # segments whose box meets a rectangle can be blocked, so only those are tested.
+    pad = width + 1.0
+    lo, hi = np.minimum(a, b) - pad, np.maximum(a, b) + pad
+    near = np.flatnonzero(
+        (
+            (lo[:, 0] < rects.x1) & (hi[:, 0] > rects.x0) & (lo[:, 1] < rects.y1) & (hi[:, 1] > rects.y0)
+            & rects.mask
+        ).any(axis=0)
+    )  # fmt: skip
+    if near.size == 0:
+        return ok
+    a, b, rects = a[near], b[near], rects.take(near)
+    seen = ~geometry.segment_hits(a, b, rects)
     if width > 0:
         d = b - a
         norm = np.maximum(np.linalg.norm(d, axis=1, keepdims=True), geometry.EPS)
         side = width * np.stack([-d[:, 1], d[:, 0]], axis=1) / norm
         for s in (side, -side):
-            ok &= ~geometry.segment_hits(a + s, b + s, rects)
+            seen &= ~geometry.segment_hits(a + s, b + s, rects)
+    ok[near] = seen
     return ok
 
 
