@@ -65,17 +65,12 @@ def pull_feasible(
     ``angles`` angles). Near walls and in narrow corridors some pulls are impossible. Only points
     where ``where`` (ny, nx) is True are tested (the others are False).
     """
-    # Every test but the obstacles' is separable in x and y, so it runs on the (ny, nx) grid from
-    # 1-D arrays; only points whose leash could reach an obstacle are gathered and tested one by one.
-    # The arithmetic per point is the same as ``h + leash * (cos, sin)`` on the gathered points.
+    # The walls' test is separable in x and y, so it runs on the (ny, nx) grid from 1-D arrays;
+    # only points whose leash could reach an obstacle are gathered and tested one by one, with the
+    # same arithmetic per point as ``h + leash * (cos, sin)`` on every point.
     out = np.zeros((4, ys.size, xs.size), dtype=bool)
     pending = np.ones((ys.size, xs.size), dtype=bool) if where is None else where.astype(bool)
-    m, r = params.wall_margin, params.radius
-    rects = geometry.Rects(
-        *(v[:, None] for v in (obstacles[:, 0], obstacles[:, 1])),
-        *(v[:, None] for v in (obstacles[:, 0] + obstacles[:, 2], obstacles[:, 1] + obstacles[:, 3])),
-        np.ones((obstacles.shape[0], 1), dtype=bool),
-    )  # one map's rectangles as (K,1) bounds: they broadcast against the gathered points
+    m = params.wall_margin
     base = np.array([np.pi, 0.0, -np.pi / 2, np.pi / 2])  # LEFT, RIGHT, UP, DOWN (y grows downward)
     offsets = sorted(np.linspace(-0.7, 0.7, angles), key=abs)  # straight pulls first: most succeed
     for a in range(4):
@@ -83,27 +78,40 @@ def pull_feasible(
         for off in offsets:
             step = params.leash * np.array([np.cos(base[a] + off), np.sin(base[a] + off)])
             rx, ry = xs + step[0], ys + step[1]
-            inside_x = ~((rx < m) | (rx > params.width - m))
-            inside_y = ~((ry < m) | (ry > params.height - m))
-            ok = todo & inside_y[:, None] & inside_x[None, :]
-            # The leash segment and the robot's disc lie in the box spanned by human and robot spot,
-            # widened by the radius (and a unit of slack): outside it no rectangle can be hit.
-            lo_x, hi_x = np.minimum(xs, rx) - r - 1.0, np.maximum(xs, rx) + r + 1.0
-            lo_y, hi_y = np.minimum(ys, ry) - r - 1.0, np.maximum(ys, ry) + r + 1.0
-            near = np.zeros_like(ok)
-            for x, y, w, h in obstacles:
-                near |= ((lo_y < y + h) & (hi_y > y))[:, None] & ((lo_x < x + w) & (hi_x > x))[None, :]
-            i, j = np.nonzero(ok & near)
-            if i.size:
-                human = np.stack([xs[j], ys[i]], axis=1)
-                robot = human + step
-                hit = geometry.disc_hits(robot, r, rects)
-                clear = np.flatnonzero(~hit)
-                hit[clear] = geometry.segment_hits(human[clear], robot[clear], rects)
-                ok[i[hit], j[hit]] = False
+            on_map_y, on_map_x = ~((ry < m) | (ry > params.height - m)), ~((rx < m) | (rx > params.width - m))
+            ok = todo & on_map_y[:, None] & on_map_x[None, :]  # the robot's spot on the map
+            ok[_blocked(xs, ys, step, ok, params.radius, obstacles)] = False
             out[a] |= ok
             todo &= ~ok
-    return out.reshape(4, ys.size, xs.size)
+    return out
+
+
+def _blocked(
+    xs: np.ndarray, ys: np.ndarray, step: np.ndarray, where: np.ndarray, radius: float, obstacles: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, columns) of the points of ``where`` whose robot spot ``point + step`` (its disc) or leash
+    segment hits one of one map's ``obstacles`` (K,4)."""
+    rx, ry = xs + step[0], ys + step[1]
+    # The segment and the robot's disc lie in the box spanned by human and robot spot, widened by
+    # the radius (and a unit of slack): outside it no rectangle can be hit.
+    lo_x, hi_x = np.minimum(xs, rx) - radius - 1.0, np.maximum(xs, rx) + radius + 1.0
+    lo_y, hi_y = np.minimum(ys, ry) - radius - 1.0, np.maximum(ys, ry) + radius + 1.0
+    near = np.zeros_like(where)
+    for x, y, w, h in obstacles:
+        near |= ((lo_y < y + h) & (hi_y > y))[:, None] & ((lo_x < x + w) & (hi_x > x))[None, :]
+    i, j = np.nonzero(where & near)
+    if i.size == 0:
+        return i, j
+    x0, y0 = obstacles[:, 0:1], obstacles[:, 1:2]  # (K,1) bounds broadcast against the points
+    rects = geometry.Rects(
+        x0, y0, x0 + obstacles[:, 2:3], y0 + obstacles[:, 3:4], np.ones_like(x0, dtype=bool)
+    )
+    human = np.stack([xs[j], ys[i]], axis=1)
+    robot = human + step
+    hit = geometry.disc_hits(robot, radius, rects)
+    clear = np.flatnonzero(~hit)
+    hit[clear] = geometry.segment_hits(human[clear], robot[clear], rects)
+    return i[hit], j[hit]
 
 
 def _grid_graph(
