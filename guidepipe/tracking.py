@@ -179,7 +179,14 @@ class MultirunParent(Callback):
         sweep_dir = Path(str(config.hydra.sweep.dir))
         sweep_dir.mkdir(parents=True, exist_ok=True)
         overrides = " ".join(config.hydra.overrides.task)
-        tags = {"stage": str(config.stage), "sweep": overrides, "sweep_dir": str(sweep_dir)}
+        # Hydra keeps its own choices (hydra/launcher=local) out of the task overrides.
+        launcher = str(config.hydra.runtime.choices.get("hydra/launcher", "basic"))
+        tags = {
+            "stage": str(config.stage),
+            "sweep": overrides,
+            "sweep_dir": str(sweep_dir),
+            "launcher": launcher,
+        }
         tags = {"git_commit": git_commit(), **tracker.tags, **tags}
         client = tracker.mlflow.MlflowClient()
         run = client.create_run(tracker.experiment_id, run_name=f"{config.stage}-sweep", tags=tags)

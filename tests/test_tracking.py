@@ -131,6 +131,8 @@ def test_multirun_gives_one_parent_with_a_child_per_job(tmp_path, launcher):
     assert {r.data.tags["mlflow.parentRunId"] for r in children} == {parents[0].info.run_id}
     assert sorted(r.data.metrics["width"] for r in children) == [128, 256]
     assert parents[0].info.status == "FINISHED"
+    assert "model.critic_width=128,256" in parents[0].data.tags["sweep"].split()
+    assert parents[0].data.tags["launcher"] == launcher
     (parent_file,) = tmp_path.rglob("multirun/train/*/mlflow_parent.json")  # one sweep dir for all jobs
     assert parent_file.parent.name.rsplit("-", 1)[1].isdigit()
 
