@@ -7,13 +7,14 @@ numbers each step whatever the state (see ``env.core.step``).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from guidepipe.env.core import reset, step
 from guidepipe.env.maps import Maps, sample_maps
-from guidepipe.env.params import EnvParams
+from guidepipe.env.params import EnvParams, State
 
 
 @dataclass(frozen=True)
@@ -45,8 +46,9 @@ def make_suite(params: EnvParams, n_obstacles: int, games: int, seed: int) -> Su
     return Suite(f"{n_obstacles}-obs", params, maps, noise_seed=seed * 1000 + 500 + n_obstacles)
 
 
-def play(agent, suite: Suite) -> Rollout:
-    """Play every game of ``suite`` with ``agent`` (reset(state), act(state) -> (B,) actions)."""
+def play(agent, suite: Suite, on_step: Callable[[State], None] | None = None) -> Rollout:
+    """Play every game of ``suite`` with ``agent`` (reset(state), act(state) -> (B,) actions);
+    ``on_step(state)`` after every step (a progress display)."""
     m = suite.maps
     state = reset(m.start, m.goal, m.obstacles, m.obstacle_mask)
     rng = np.random.default_rng(suite.noise_seed)
@@ -67,6 +69,8 @@ def play(agent, suite: Suite) -> Rollout:
         ret += reward
         robot.append(state.robot.copy())
         human.append(state.human.copy())
+        if on_step is not None:
+            on_step(state)
     return Rollout(
         success, collision, cause, timeout, state.t.copy(), bumps, ret, np.stack(robot), np.stack(human)
     )

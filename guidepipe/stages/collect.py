@@ -125,7 +125,7 @@ def collect_scripted(cfg: DictConfig, console: Console) -> tuple[pd.DataFrame, p
         TextColumn("step {task.completed:.0f}"),
         TimeElapsedColumn(),
     )
-    with Progress(*columns, console=console, transient=True) as progress:
+    with Progress(*columns, console=console, transient=True, disable=not console.is_terminal) as progress:
         frames = play(params, maps, guide, int(c.seed), progress)
     maps_df = schema.maps_frame(np.arange(len(maps)), maps.goal, maps.obstacles, maps.obstacle_mask)
     return frames, maps_df, {}

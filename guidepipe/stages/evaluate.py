@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from guidepipe.config import env_params, no_map_error
 from guidepipe.data.atomic import atomic_dir
@@ -104,7 +106,7 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
             suite = make_suite(params, int(k), int(cfg.evaluate.games), int(cfg.evaluate.seed))
         except NoSolvableMapError as err:
             raise no_map_error("env", "evaluate.suites", err) from err
-        rollouts = {name: play(agent, suite) for name, agent in agents.items()}
+        rollouts = {name: _play_shown(agent, suite, name) for name, agent in agents.items()}
         reference = rollouts.get("baseline")
         for name, rollout in rollouts.items():
             # AFBC against BC on the same games (with lookahead, against BC with lookahead), and an
@@ -137,6 +139,29 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
     shown = {key: example for key, example in examples.items() if split_seed(key[0])[1] in (None, first)}
     _write_gifs(out / "gifs", shown, int(cfg.evaluate.gifs))
     return rows
+
+
+def _play_shown(agent, suite, name: str):
+    """``play`` with a progress bar on a terminal (an agent with lookahead can take minutes a suite);
+    logs and pipes get the result lines only."""
+    console = Console()
+    if not console.is_terminal:
+        return play(agent, suite)
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("step {task.completed:.0f}"),
+        TimeElapsedColumn(),
+    )
+    with Progress(*columns, console=console, transient=True) as progress:
+        task = progress.add_task(f"{name} {suite.name}", total=suite.params.max_steps)
+        games = len(suite.maps)
+
+        def shown(state) -> None:
+            over = int(state.done.sum())
+            progress.update(task, advance=1, description=f"{name} {suite.name} ({over}/{games} games over)")
+
+        return play(agent, suite, shown)
 
 
 def _game_table(agent: str, suite: str, rollout, loops) -> pd.DataFrame:

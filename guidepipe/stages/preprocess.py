@@ -159,7 +159,7 @@ def build(cfg: DictConfig, raw: RawDataset, target, console: Console) -> dict:
         "rows_val": int((table["split"] == "val").sum()),
     }
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, console=console, transient=True) as progress:
+    with Progress(*columns, console=console, transient=True, disable=not console.is_terminal) as progress:
         chunks = obs_chunks(rep, kept, raw.maps, progress, past)
         return write_processed(target, chunks, tuple(rep.shape), np.dtype(rep.dtype).name, table, meta)
 

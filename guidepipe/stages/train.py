@@ -263,7 +263,13 @@ class _Progress:
         self.console = Console(highlight=False, soft_wrap=True)
         self.enabled = bool(cfg.train.progress)
         columns = [TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn()]
-        self.bar = Progress(*columns, console=self.console, transient=True, disable=not self.enabled)
+        # Off in logs and pipes: a bar there is only a stray blank line.
+        self.bar = Progress(
+            *columns,
+            console=self.console,
+            transient=True,
+            disable=not (self.enabled and self.console.is_terminal),
+        )
         self.task = self.bar.add_task("epoch 1", total=None)
 
     def __enter__(self) -> _Progress:

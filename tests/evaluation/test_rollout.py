@@ -67,6 +67,17 @@ def test_play_is_deterministic_and_summarized_with_intervals():
     assert paired["diff_ci_low"] <= paired["diff_vs_baseline"] <= paired["diff_ci_high"]
 
 
+def test_on_step_sees_every_step_and_changes_nothing():
+    """evaluate's progress bar hangs on ``on_step``: one call per step, the last when all games are over."""
+    suite = make_suite(EnvParams(), 1, 30, seed=5)
+    seen = []
+    shown = play(BaselineAgent(), suite, lambda state: seen.append(int(state.done.sum())))
+    plain = play(BaselineAgent(), suite)
+    assert len(seen) == shown.robot.shape[0] - 1 == int(shown.steps.max())
+    assert seen == sorted(seen) and seen[-1] == 30
+    assert np.array_equal(shown.robot, plain.robot) and np.array_equal(shown.success, plain.success)
+
+
 def test_an_afbc_row_carries_its_paired_difference_to_bc():
     suite = make_suite(EnvParams(), 1, 40, seed=11)
     baseline, stay = play(BaselineAgent(), suite), play(StayAgent(), suite)
