@@ -90,7 +90,7 @@ def _blocked(
     xs: np.ndarray, ys: np.ndarray, step: np.ndarray, where: np.ndarray, radius: float, obstacles: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """(rows, columns) of the points of ``where`` whose robot spot ``point + step`` (its disc) or leash
-    segment hits one of one map's ``obstacles`` (K,4)."""
+    segment hits one of one map's ``obstacles`` (K,4; w, h >= 0, as maps and the importer guarantee)."""
     rx, ry = xs + step[0], ys + step[1]
     # The segment and the robot's disc lie in the box spanned by human and robot spot, widened by
     # the radius (and a unit of slack): outside it no rectangle can be hit.
@@ -173,6 +173,8 @@ def _run_layer(free, cost, spacing, pull_ok, di, dj, run) -> tuple[int, np.ndarr
     """Edges a -> a + run*(di,dj) where a pull is possible at a and every point of the run is free."""
     ny, nx = free.shape
     si, sj = di * run, dj * run
+    if abs(si) >= ny or abs(sj) >= nx:  # a lattice too small for a whole run: no such edges
+        return si * nx + sj, np.zeros(free.shape, dtype=bool), np.zeros(free.shape)
     a = (slice(max(0, -si), ny - max(0, si)), slice(max(0, -sj), nx - max(0, sj)))
     ok = pull_ok[a] & free[a]
     total = cost[a].copy()
@@ -317,7 +319,8 @@ def visible(
 def _visible(a: np.ndarray, b: np.ndarray, rects: geometry.Rects, width: float) -> np.ndarray:
     ok = np.ones(a.shape[0], dtype=bool)
     # A segment (and its side lines) stays in the box of its ends widened by ``width``: only the
-    # segments whose box meets a rectangle can be blocked, so only those are tested.
+    # segments whose box meets a rectangle (w, h >= 0, as maps and the importer guarantee) can be
+    # blocked, so only those are tested, and those with a non-finite end, which have no box.
     pad = width + 1.0
     lo, hi = np.minimum(a, b) - pad, np.maximum(a, b) + pad
     near = np.flatnonzero(
@@ -325,6 +328,8 @@ def _visible(a: np.ndarray, b: np.ndarray, rects: geometry.Rects, width: float) 
             (lo[:, 0] < rects.x1) & (hi[:, 0] > rects.x0) & (lo[:, 1] < rects.y1) & (hi[:, 1] > rects.y0)
             & rects.mask
         ).any(axis=0)
+        | ~np.isfinite(lo).all(axis=1)
+        | ~np.isfinite(hi).all(axis=1)
     )  # fmt: skip
     if near.size == 0:
         return ok

@@ -207,3 +207,13 @@ def test_grid_graph_holds_exactly_the_lattice_moves():
     got = {(int(r), int(c)): float(w) for r, c, w in zip(coo.row, coo.col, coo.data, strict=True)}
     assert got.keys() == expected.keys()
     assert all(got[k] == pytest.approx(expected[k], rel=1e-12) for k in expected)
+
+
+def test_a_lattice_narrower_than_a_follow_run_still_plans():
+    """A 3-row lattice cannot hold a pull's 4-step run across it; planning used to fail on the slice."""
+    params = EnvParams(width=40.0, height=5.0, radius=1.0, goal_radius=4.0)
+    xs, ys, dist, _ = planning.plan_one(
+        params, np.array([3.0, 2.5]), np.array([37.0, 2.5]), np.zeros((0, 4)), 8.0
+    )
+    assert len(ys) < params.human.follow_steps + 1 < len(xs)
+    assert np.isfinite(dist).all() and dist.max() > 0
