@@ -33,6 +33,7 @@ from guidepipe.env.human import human_policy
 from guidepipe.env.maps import Maps, NoSolvableMapError, sample_maps, sample_mixed_maps
 from guidepipe.env.params import STAY, EnvParams
 from guidepipe.errors import GuidepipeError
+from guidepipe.progress import bars_shown
 from guidepipe.tracking import Tracker, flatten
 
 SUMMARY = "play two-player games (scripted guide vs human model) or import recorded ones -> data/raw/<name>/"
@@ -125,7 +126,7 @@ def collect_scripted(cfg: DictConfig, console: Console) -> tuple[pd.DataFrame, p
         TextColumn("step {task.completed:.0f}"),
         TimeElapsedColumn(),
     )
-    with Progress(*columns, console=console, transient=True, disable=not console.is_terminal) as progress:
+    with Progress(*columns, console=console, transient=True, disable=not bars_shown(console)) as progress:
         frames = play(params, maps, guide, int(c.seed), progress)
     maps_df = schema.maps_frame(np.arange(len(maps)), maps.goal, maps.obstacles, maps.obstacle_mask)
     return frames, maps_df, {}

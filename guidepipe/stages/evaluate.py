@@ -29,6 +29,7 @@ from guidepipe.evaluation.seeds import (
     with_train_seed,
 )
 from guidepipe.files import atomic_write_text, run_dir
+from guidepipe.progress import bars_shown
 from guidepipe.stages.variants import split_name
 
 PAIRED_KEYS = tuple(keys[0] for keys in PAIRED_COLUMNS.values())  # logged to MLflow where present
@@ -145,7 +146,7 @@ def _play_shown(agent, suite, name: str):
     """``play`` with a progress bar on a terminal (an agent with lookahead can take minutes a suite);
     logs and pipes get the result lines only."""
     console = Console()
-    if not console.is_terminal:
+    if not bars_shown(console):
         return play(agent, suite)
     columns = (
         TextColumn("{task.description}"),

@@ -28,6 +28,7 @@ from guidepipe.data.processed import write_processed
 from guidepipe.data.raw import RawDataset, maps_arrays, read_manifest, read_raw
 from guidepipe.data.transitions import build_transitions
 from guidepipe.errors import GuidepipeError
+from guidepipe.progress import bars_shown
 from guidepipe.representations.history import past_from_frames
 from guidepipe.stages.collect import raw_sections
 from guidepipe.tracking import Tracker, flatten
@@ -159,7 +160,7 @@ def build(cfg: DictConfig, raw: RawDataset, target, console: Console) -> dict:
         "rows_val": int((table["split"] == "val").sum()),
     }
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, console=console, transient=True, disable=not console.is_terminal) as progress:
+    with Progress(*columns, console=console, transient=True, disable=not bars_shown(console)) as progress:
         chunks = obs_chunks(rep, kept, raw.maps, progress, past)
         return write_processed(target, chunks, tuple(rep.shape), np.dtype(rep.dtype).name, table, meta)
 

@@ -101,13 +101,12 @@ def _loads(best: Path) -> bool:
     try:
         load_checkpoint(best)
     except GuidepipeError as err:
-        cause = err.__cause__  # torch's own error for a truncated or corrupted file: its first sentence
-        reason = (
-            f"{type(cause).__name__}: {str(cause).split('. ')[0]}"
-            if cause is not None
-            else str(err).split(";")[0]
-        )
-        print(f"note: {best} cannot be loaded ({' '.join(reason.split())}); training again to replace it.")
+        cause = err.__cause__
+        if cause is not None:  # torch's own error for a truncated or corrupted file: its first sentence
+            reason = " ".join(f"{type(cause).__name__}: {str(cause).split('. ')[0]}".split()).rstrip(".")
+            print(f"note: {best} cannot be loaded ({reason}); training again to replace it.")
+        else:  # not a guidepipe checkpoint, or of another format version: the loader's own words
+            print(f"note: {str(err).split(';')[0].rstrip('.')}; training again to replace it.")
         return False
     return True
 
@@ -259,16 +258,18 @@ class _Progress:
         from rich.console import Console
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
+        from guidepipe.progress import bars_shown
+
         self.total_epochs = int(cfg.train.epochs)
         self.console = Console(highlight=False, soft_wrap=True)
         self.enabled = bool(cfg.train.progress)
         columns = [TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn()]
-        # Off in logs and pipes: a bar there is only a stray blank line.
+        # Off in logs, pipes and parallel multirun jobs (guidepipe/progress.py).
         self.bar = Progress(
             *columns,
             console=self.console,
             transient=True,
-            disable=not (self.enabled and self.console.is_terminal),
+            disable=not (self.enabled and bars_shown(self.console)),
         )
         self.task = self.bar.add_task("epoch 1", total=None)
 

@@ -41,7 +41,7 @@ def test_train_writes_config_addressed_checkpoint_and_reuses_it(compose_cfg, cap
     assert "skipping" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("damage", ["truncated", "foreign"])
+@pytest.mark.parametrize("damage", ["truncated", "foreign", "unmarked"])
 def test_a_best_pt_that_cannot_be_loaded_is_trained_again_not_reused(compose_cfg, capsys, damage):
     """A best.pt cut short (a full disk, a partial copy) was taken as complete and skipped; only
     evaluate failed on it later."""
@@ -51,12 +51,15 @@ def test_a_best_pt_that_cannot_be_loaded_is_trained_again_not_reused(compose_cfg
     best = train.checkpoint_dir(cfg) / "best.pt"
     reference = load_checkpoint(best)
     data = best.read_bytes()
-    best.write_bytes(data[: len(data) // 2] if damage == "truncated" else b"not a checkpoint")
+    if damage == "unmarked":  # a torch file, but not one of ours
+        torch.save({"policy": reference["policy"]}, best)
+    else:
+        best.write_bytes(data[: len(data) // 2] if damage == "truncated" else b"not a checkpoint")
     capsys.readouterr()
     again = train.run(cfg, NullTracker())
     out = capsys.readouterr().out
-    notes = [line for line in out.splitlines() if "cannot be loaded" in line]
-    assert len(notes) == 1 and str(best) in notes[0] and "replace it" in notes[0]
+    notes = [line for line in out.splitlines() if "training again to replace it" in line]
+    assert len(notes) == 1 and notes[0].count(str(best)) == 1 and ".)" not in notes[0]
     assert not again["skipped"] and "skipping" not in out
     assert first["checkpoint"] == again["checkpoint"] == str(best)
     got = load_checkpoint(best)  # whole again: the same training's result
@@ -64,7 +67,7 @@ def test_a_best_pt_that_cannot_be_loaded_is_trained_again_not_reused(compose_cfg
     assert not list(best.parent.glob(".*.tmp"))  # written through a temporary sibling, then renamed
     third = train.run(cfg, NullTracker())  # the good one is reused as before, without a note
     out = capsys.readouterr().out
-    assert third["skipped"] and "skipping" in out and "cannot be loaded" not in out
+    assert third["skipped"] and "skipping" in out and "replace it" not in out
 
 
 def _changed(cfg, **values):

@@ -1,0 +1,22 @@
+"""When a stage draws progress bars: on a terminal, and not in the jobs of a parallel multirun.
+
+Bars are transient (they vanish when done), so in logs and pipes they would only leave blank
+lines; the jobs of ``hydra/launcher=local`` (joblib workers) share one terminal, where their bars
+would draw over each other. A sequential multirun (the basic launcher) keeps them.
+"""
+
+from __future__ import annotations
+
+from rich.console import Console
+
+
+def bars_shown(console: Console) -> bool:
+    if not console.is_terminal:
+        return False
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    if not HydraConfig.initialized():
+        return True
+    hydra = HydraConfig.get()
+    return hydra.mode != RunMode.MULTIRUN or hydra.runtime.choices.get("hydra/launcher", "basic") == "basic"
