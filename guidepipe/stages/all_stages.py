@@ -73,7 +73,9 @@ def comparison_row(repr_name: str, settings: dict, name: str, fits: dict[int, di
     training seeds its success was averaged over (the seed summary's), not the first seed's."""
     played = {int(s) for r in success.values() for s in str(r.get("train_seeds") or "").split(",") if s}
     seeds = sorted(played & set(fits)) or sorted(fits)[:1]
-    val_acc = sum(float(fits[s]["best_val_acc"]) for s in seeds) / len(seeds)
+    # a reused model whose summary.json is gone has no accuracy to report: left out (None if none)
+    seeds = [s for s in seeds if fits[s].get("best_val_acc") is not None]
+    val_acc = sum(float(fits[s]["best_val_acc"]) for s in seeds) / len(seeds) if seeds else None
     return {
         "repr": repr_name, "repr_settings": settings, "agent": name, "val_acc": val_acc,
         "val_acc_seeds": seeds, "success": success,

@@ -327,6 +327,8 @@ def _comparison_repr(row: dict) -> str:
 def _comparison_val_acc(row: dict) -> str:
     """The validation accuracy, over the same training seeds as the row's success (``x 3 seeds``);
     rows written before that were the first seed's alone: named so."""
+    if row.get("val_acc") is None:
+        return "?"
     cell = f"{100 * row['val_acc']:.1f}"
     seeds = row.get("val_acc_seeds")
     if seeds is not None:

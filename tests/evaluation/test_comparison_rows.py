@@ -56,3 +56,13 @@ def test_validation_accuracy_is_the_mean_over_the_seeds_of_the_success():
         "lidar", settings(), "bc", {3: {"best_val_acc": 0.65}}, {"0-obs": {"success_rate": 1}}
     )
     assert one["val_acc"] == 0.65 and one["val_acc_seeds"] == [3]
+
+
+def test_a_seed_without_its_accuracy_is_left_out_not_a_crash():
+    """A reused model whose summary.json is gone comes back without best_val_acc."""
+    fits = {0: {"best_val_acc": 0.6}, 1: {"checkpoint": "best.pt", "skipped": True}}
+    over_seeds = {"0-obs": {"success_rate": 0.5, "n_seeds": 2, "train_seeds": "0,1"}}
+    got = comparison_row("lidar", settings(), "bc", fits, over_seeds)
+    assert got["val_acc"] == 0.6 and got["val_acc_seeds"] == [0]
+    none = comparison_row("lidar", settings(), "bc", {1: fits[1]}, {"0-obs": {"success_rate": 1}})
+    assert none["val_acc"] is None and none["val_acc_seeds"] == []

@@ -402,3 +402,10 @@ def test_table1_without_the_papers_suites_is_a_note_not_an_empty_table(compose_c
     table1 = md.split("## Table 1")[1].split("## ")[0]
     assert "| suite | paper baseline |" not in table1
     assert "None of the paper's suites (0-obs, 1-obs) was played" in table1
+
+
+def test_a_comparison_row_without_validation_accuracy_shows_a_question_mark():
+    from guidepipe.stages.report import _comparison_val_acc
+
+    assert _comparison_val_acc({"val_acc": None, "val_acc_seeds": [], "success": {}}) == "?"
+    assert _comparison_val_acc({"val_acc": 0.625, "val_acc_seeds": [0, 1], "success": {}}) == "62.5 x 2 seeds"
