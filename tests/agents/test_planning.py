@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from guidepipe.env import geometry, planning
+from guidepipe.env import geometry, lattice_graph, planning
 from guidepipe.env.maps import sample_maps
 from guidepipe.env.params import DOWN, LEFT, RIGHT, UP, EnvParams
 
@@ -74,7 +74,7 @@ def test_clearance_never_disconnects_a_narrow_gap():
 
 def test_pulls_near_a_wall():
     xs, ys = np.array([30.0]), np.array([10.0])
-    can = planning.pull_feasible(SMALL, xs, ys, np.zeros((0, 4)))[:, 0, 0]
+    can = lattice_graph.pull_feasible(SMALL, xs, ys, np.zeros((0, 4)))[:, 0, 0]
     # 10 below the top edge nothing can stand 35+ units up; 50 to the right is free.
     assert not can[UP] and can[RIGHT] and can[DOWN] and not can[LEFT]
 
@@ -163,11 +163,11 @@ def test_pull_feasible_matches_the_rule_point_by_point(n_obstacles):
     for b in range(3):
         obstacles = maps.obstacles[b][maps.obstacle_mask[b]]
         xs, ys = planning.lattice(params, maps.start[b])
-        fast = planning.pull_feasible(params, xs, ys, obstacles)
+        fast = lattice_graph.pull_feasible(params, xs, ys, obstacles)
         assert np.array_equal(fast, _pulls_point_by_point(params, xs, ys, obstacles))
         assert 0 < fast.sum() < fast.size  # walls (and obstacles) rule some pulls out
         free = planning.free_lattice(params, xs, ys, obstacles)
-        assert np.array_equal(planning.pull_feasible(params, xs, ys, obstacles, where=free), fast & free)
+        assert np.array_equal(lattice_graph.pull_feasible(params, xs, ys, obstacles, where=free), fast & free)
 
 
 def test_grid_graph_holds_exactly_the_lattice_moves():
@@ -179,7 +179,7 @@ def test_grid_graph_holds_exactly_the_lattice_moves():
     cost = 1.0 + rng.random(free.shape)
     pullable = rng.random((4, *free.shape)) < 0.7
     run = 3
-    reverse = planning._grid_graph(free, cost, 2.0, pullable, 8.0, run)
+    reverse = lattice_graph.grid_graph(free, cost, 2.0, pullable, 8.0, run)
     assert reverse.has_sorted_indices
     ny, nx = free.shape
     expected = {}
@@ -187,16 +187,18 @@ def test_grid_graph_holds_exactly_the_lattice_moves():
         for j in range(nx):
             if not free[i, j]:
                 continue
-            for di, dj, length in planning._NEIGHBOURS:
+            for di, dj, length in lattice_graph.NEIGHBOURS:
                 ti, tj = i + di, j + dj
                 if not (0 <= ti < ny and 0 <= tj < nx) or not free[ti, tj]:
                     continue
                 if di and dj and not (free[i, tj] and free[ti, j]):
                     continue
-                moves = ([planning._AXIS[(0, dj)]] if dj else []) + ([planning._AXIS[(di, 0)]] if di else [])
+                moves = ([lattice_graph.AXIS[(0, dj)]] if dj else []) + (
+                    [lattice_graph.AXIS[(di, 0)]] if di else []
+                )
                 w = length * 2.0 * 0.5 * (cost[i, j] + cost[ti, tj])
                 expected[(ti * nx + tj, i * nx + j)] = w if all(pullable[m][i, j] for m in moves) else w * 8.0
-            for (di, dj), move in planning._AXIS.items():
+            for (di, dj), move in lattice_graph.AXIS.items():
                 cells = [(i + k * di, j + k * dj) for k in range(run + 1)]
                 if pullable[move][i, j] and all(0 <= a < ny and 0 <= c < nx and free[a, c] for a, c in cells):
                     ti, tj = cells[-1]
