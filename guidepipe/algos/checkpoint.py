@@ -18,6 +18,14 @@ FORMAT = "guidepipe-checkpoint"
 VERSION = 1
 
 
+class CheckpointVersionError(GuidepipeError):
+    """A guidepipe checkpoint of another format version (``version``: the file's)."""
+
+    def __init__(self, message: str, version) -> None:
+        super().__init__(message)
+        self.version = version
+
+
 def atomic_save(obj: dict, path: Path) -> None:
     """Write beside the target, then rename: a checkpoint file that exists is complete."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -44,8 +52,9 @@ def load_checkpoint(path: str | Path, device: str | torch.device = "cpu") -> dic
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
         raise GuidepipeError(f"{path} is not a guidepipe checkpoint (no '{FORMAT}' format marker).")
     if ckpt.get("version") != VERSION:
-        raise GuidepipeError(
+        raise CheckpointVersionError(
             f"checkpoint {path} has version {ckpt.get('version')}, this guidepipe reads version {VERSION}; "
-            "train it again with `guidepipe train`."
+            "train it again with `guidepipe train`.",
+            ckpt.get("version"),
         )
     return ckpt

@@ -91,21 +91,31 @@ def _skip(cfg: DictConfig, tracker, stable: Path) -> dict:
 
 
 def _loads(best: Path) -> bool:
-    """Whether ``best`` reads back as a checkpoint; if not (truncated, corrupted, foreign or of
-    another format version) a note says it is being replaced and the model is trained again.
+    """Whether ``best`` reads back as a checkpoint; if not (truncated, corrupted, foreign or of an
+    older format version) a note says it is being replaced and the model is trained again. One of a
+    newer version is refused and left alone: a newer guidepipe sharing this root still reads it.
 
     Reading a best.pt is cheap (its weights only; the optimizer state is in last.pt)."""
-    from guidepipe.algos.checkpoint import load_checkpoint
+    from guidepipe.algos.checkpoint import VERSION, CheckpointVersionError, load_checkpoint
     from guidepipe.errors import GuidepipeError
 
     try:
         load_checkpoint(best)
+    except CheckpointVersionError as err:
+        if isinstance(err.version, int) and err.version > VERSION:  # not ours to overwrite
+            raise GuidepipeError(
+                f"{best} was written by a newer guidepipe (checkpoint version {err.version}; this one "
+                f"reads version {VERSION}), so it is left as it is. Upgrade guidepipe to use it, or train "
+                "under another paths.root."
+            ) from None
+        print(f"note: {str(err).split(';')[0]}; training again to replace it.")
+        return False
     except GuidepipeError as err:
         cause = err.__cause__
         if cause is not None:  # torch's own error for a truncated or corrupted file: its first sentence
             reason = " ".join(f"{type(cause).__name__}: {str(cause).split('. ')[0]}".split()).rstrip(".")
             print(f"note: {best} cannot be loaded ({reason}); training again to replace it.")
-        else:  # not a guidepipe checkpoint, or of another format version: the loader's own words
+        else:  # not a guidepipe checkpoint: the loader's own words
             print(f"note: {str(err).split(';')[0].rstrip('.')}; training again to replace it.")
         return False
     return True

@@ -70,6 +70,27 @@ def test_a_best_pt_that_cannot_be_loaded_is_trained_again_not_reused(compose_cfg
     assert third["skipped"] and "skipping" in out and "replace it" not in out
 
 
+def test_a_best_pt_of_another_version_is_replaced_if_older_and_left_alone_if_newer(compose_cfg, capsys):
+    from guidepipe.algos.checkpoint import VERSION
+
+    cfg = compose_cfg(*FAST, "model=bc", stage="train")
+    write_processed_like(cfg)
+    train.run(cfg, NullTracker())
+    best = train.checkpoint_dir(cfg) / "best.pt"
+    good = load_checkpoint(best)
+    torch.save({**good, "version": VERSION - 1}, best)  # an older guidepipe's: trained again
+    capsys.readouterr()
+    again = train.run(cfg, NullTracker())
+    out = capsys.readouterr().out
+    assert not again["skipped"] and f"has version {VERSION - 1}" in out and "replace it" in out
+    torch.save({**good, "version": VERSION + 1}, best)  # a newer one's: refused, untouched
+    newer = best.read_bytes()
+    with pytest.raises(GuidepipeError, match="newer guidepipe") as err:
+        train.run(cfg, NullTracker())
+    assert str(best) in str(err.value) and "paths.root" in str(err.value)
+    assert best.read_bytes() == newer
+
+
 def _changed(cfg, **values):
     out = cfg.copy()
     for key, value in values.items():
