@@ -8,6 +8,19 @@ would draw over each other. A sequential multirun (the basic launcher) keeps the
 from __future__ import annotations
 
 from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+
+def step_progress(console: Console) -> Progress:
+    """The bar of the stages that play games in lock step (collect, evaluate): ``step N`` and the time;
+    drawn only where ``bars_shown``."""
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("step {task.completed:.0f}"),
+        TimeElapsedColumn(),
+    )
+    return Progress(*columns, console=console, transient=True, disable=not bars_shown(console))
 
 
 def bars_shown(console: Console) -> bool:

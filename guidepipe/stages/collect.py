@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import Progress
 
 from guidepipe.config import env_params, no_map_error
 from guidepipe.data import keys, schema
@@ -33,7 +33,7 @@ from guidepipe.env.human import human_policy
 from guidepipe.env.maps import Maps, NoSolvableMapError, sample_maps, sample_mixed_maps
 from guidepipe.env.params import STAY, EnvParams
 from guidepipe.errors import GuidepipeError
-from guidepipe.progress import bars_shown
+from guidepipe.progress import step_progress
 from guidepipe.tracking import Tracker, flatten
 
 SUMMARY = "play two-player games (scripted guide vs human model) or import recorded ones -> data/raw/<name>/"
@@ -120,13 +120,7 @@ def collect_scripted(cfg: DictConfig, console: Console) -> tuple[pd.DataFrame, p
         raise GuidepipeError("collect.skills is empty: the scripted guide needs at least one skill level.")
     maps = _sample_maps(params, c)
     guide = make_guide(params, OmegaConf.to_container(c.skills, resolve=True), int(c.seed))
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("step {task.completed:.0f}"),
-        TimeElapsedColumn(),
-    )
-    with Progress(*columns, console=console, transient=True, disable=not bars_shown(console)) as progress:
+    with step_progress(console) as progress:
         frames = play(params, maps, guide, int(c.seed), progress)
     maps_df = schema.maps_frame(np.arange(len(maps)), maps.goal, maps.obstacles, maps.obstacle_mask)
     return frames, maps_df, {}

@@ -10,7 +10,6 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from guidepipe.config import env_params, no_map_error
 from guidepipe.data.atomic import atomic_dir
@@ -29,7 +28,7 @@ from guidepipe.evaluation.seeds import (
     with_train_seed,
 )
 from guidepipe.files import atomic_write_text, run_dir
-from guidepipe.progress import bars_shown
+from guidepipe.progress import step_progress
 from guidepipe.stages.variants import split_name
 
 PAIRED_KEYS = tuple(keys[0] for keys in PAIRED_COLUMNS.values())  # logged to MLflow where present
@@ -143,18 +142,8 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
 
 
 def _play_shown(agent, suite, name: str):
-    """``play`` with a progress bar on a terminal (an agent with lookahead can take minutes a suite);
-    logs and pipes get the result lines only."""
-    console = Console()
-    if not bars_shown(console):
-        return play(agent, suite)
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("step {task.completed:.0f}"),
-        TimeElapsedColumn(),
-    )
-    with Progress(*columns, console=console, transient=True) as progress:
+    """``play`` with a progress bar on a terminal (an agent with lookahead can take minutes a suite)."""
+    with step_progress(Console()) as progress:
         task = progress.add_task(f"{name} {suite.name}", total=suite.params.max_steps)
         games = len(suite.maps)
 
