@@ -6,7 +6,8 @@ the hash covers the collect, collect_env, human, repr, preprocess, model and tra
 folder's ``last.pt`` is refreshed every epoch (``train.resume=true`` continues from it) and its
 ``best.pt`` is written only when training finishes, so a complete ``best.pt`` means "this model was
 trained on this data with this config": a second run skips training (``train.force=true`` retrains;
-a best.pt that cannot be loaded, truncated or corrupted, is trained again and replaced, with a note)
+a best.pt that cannot be loaded, or of an older checkpoint version, is trained again and replaced,
+with a note; one of a newer version is refused)
 and ``evaluate`` finds the checkpoint from its config alone.
 """
 
@@ -101,21 +102,19 @@ def _loads(best: Path) -> bool:
 
     try:
         load_checkpoint(best)
-    except CheckpointVersionError as err:
-        if isinstance(err.version, int) and err.version > VERSION:  # not ours to overwrite
+    except GuidepipeError as err:
+        version = err.version if isinstance(err, CheckpointVersionError) else None
+        if isinstance(version, int) and version > VERSION:  # not ours to overwrite
             raise GuidepipeError(
-                f"{best} was written by a newer guidepipe (checkpoint version {err.version}; this one "
+                f"{best} was written by a newer guidepipe (checkpoint version {version}; this one "
                 f"reads version {VERSION}), so it is left as it is. Upgrade guidepipe to use it, or train "
                 "under another paths.root."
             ) from None
-        print(f"note: {str(err).split(';')[0]}; training again to replace it.")
-        return False
-    except GuidepipeError as err:
         cause = err.__cause__
         if cause is not None:  # torch's own error for a truncated or corrupted file: its first sentence
             reason = " ".join(f"{type(cause).__name__}: {str(cause).split('. ')[0]}".split()).rstrip(".")
             print(f"note: {best} cannot be loaded ({reason}); training again to replace it.")
-        else:  # not a guidepipe checkpoint: the loader's own words
+        else:  # not a guidepipe checkpoint, or an older version: the loader's own words
             print(f"note: {str(err).split(';')[0].rstrip('.')}; training again to replace it.")
         return False
     return True
