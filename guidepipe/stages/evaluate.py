@@ -132,12 +132,14 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
     summary = summary_rows(rows, outcomes) if train_seeds(cfg) else []
     for row in summary:
         _print_summary(row)
-    _write_results(out, cfg, pd.DataFrame(rows), _learned_sources(agents), summary)
-    _write_games(out / "games.parquet", pd.concat(games, ignore_index=True))
-    # GIFs of the first training seed only: ten seeds' episodes would be ten times the GIFs
+    # GIFs of the first training seed only: ten seeds' episodes would be ten times the GIFs. They are
+    # written first and results.json last, so a run dir that has results.json has everything.
     first = (train_seeds(cfg) or [None])[0]
     shown = {key: example for key, example in examples.items() if split_seed(key[0])[1] in (None, first)}
+    out.mkdir(parents=True, exist_ok=True)
     _write_gifs(out / "gifs", shown, int(cfg.evaluate.gifs))
+    _write_games(out / "games.parquet", pd.concat(games, ignore_index=True))
+    _write_results(out, cfg, pd.DataFrame(rows), _learned_sources(agents), summary)
     return rows
 
 
@@ -303,7 +305,6 @@ def _write_results(
 ) -> None:
     """results.csv and results.json; with evaluate.train_seeds also seed_summary.csv (the mean over
     seeds per agent and suite), which results.json holds as ``seed_summary``."""
-    out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "results.csv", table.to_csv(index=False))
     payload = {
         "env": cfg.env.name,
@@ -323,20 +324,21 @@ def _write_results(
 
 
 def _write_gifs(folder: Path, examples: dict, per_kind: int) -> list[Path]:
-    """GIFs of the first ``per_kind`` successes, collisions and loops of every agent on every suite."""
+    """GIFs of the first ``per_kind`` successes, collisions and loops of every agent on every suite,
+    into ``folder`` as a whole (an interrupted run leaves no folder of some GIFs)."""
     if per_kind <= 0:
         return []
     from guidepipe.evaluation.gifs import episode_gif
 
-    written = []
-    for (name, suite_name), (suite, rollout, loops) in examples.items():
-        for kind, flags in (
-            ("success", rollout.success),
-            ("collision", rollout.human_collision),
-            ("loop", loops),
-        ):
-            for i in list(flags.nonzero()[0])[:per_kind]:
-                path = folder / f"{name}-{suite_name}-{kind}-{i}.gif"
-                episode_gif(suite, rollout, int(i), path)
-                written.append(path)
-    return written
+    names = []
+    with atomic_dir(folder) as tmp:
+        for (name, suite_name), (suite, rollout, loops) in examples.items():
+            for kind, flags in (
+                ("success", rollout.success),
+                ("collision", rollout.human_collision),
+                ("loop", loops),
+            ):
+                for i in list(flags.nonzero()[0])[:per_kind]:
+                    names.append(f"{name}-{suite_name}-{kind}-{i}.gif")
+                    episode_gif(suite, rollout, int(i), tmp / names[-1])
+    return [folder / name for name in names]

@@ -61,3 +61,31 @@ def test_an_unreadable_cache_entry_is_played_again_and_rewritten(compose_cfg, tm
     assert second["results"] == first["results"]
     assert json.loads((tmp_path / "run2" / "results.json").read_text())["rows"] == first["results"]
     assert json.loads((cache / "results.json").read_text())["rows"] == first["results"]
+
+
+def test_an_evaluate_interrupted_while_drawing_gifs_leaves_nothing(compose_cfg, tmp_path, monkeypatch):
+    import pytest
+
+    from guidepipe.evaluation import gifs
+
+    drawn = []
+
+    def one_then_interrupt(suite, rollout, game, path, every=2):
+        if drawn:
+            raise KeyboardInterrupt
+        drawn.append(path)
+        path.write_bytes(b"GIF89a")
+
+    monkeypatch.setattr(gifs, "episode_gif", one_then_interrupt)
+    cfg = compose_cfg("agent.agents=[baseline]", "evaluate.suites=[0]", "evaluate.games=12", "evaluate.gifs=2",
+                      stage="evaluate")  # fmt: skip
+    with pytest.raises(KeyboardInterrupt):
+        evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "run")
+    assert drawn  # it was interrupted after the first GIF
+    left = sorted(p.name for p in (tmp_path / "run").iterdir()) if (tmp_path / "run").exists() else []
+    assert left == []  # no gifs/ holding some GIFs, no results.json for a run that did not finish
+    assert not list((tmp_path / "outputs" / "evaluate").glob("cache/*/results.json"))  # nothing to reuse
+    monkeypatch.undo()
+    evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "run")  # the same command again finishes the run
+    assert (tmp_path / "run" / "results.json").exists()
+    assert len(list((tmp_path / "run" / "gifs").glob("*.gif"))) >= 2
