@@ -2,10 +2,14 @@
 
 Bars are transient (they vanish when done), so in logs and pipes they would only leave blank
 lines; the jobs of ``hydra/launcher=local`` (joblib workers) share one terminal, where their bars
-would draw over each other. A sequential multirun (the basic launcher) keeps them.
+would draw over each other. A sequential multirun (the basic launcher) keeps them. Under CI (``CI``
+set, as CI services do) there are none either: a CI that sets ``FORCE_COLOR`` makes rich call its
+log a terminal.
 """
 
 from __future__ import annotations
+
+import os
 
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
@@ -24,7 +28,7 @@ def step_progress(console: Console) -> Progress:
 
 
 def bars_shown(console: Console) -> bool:
-    if not console.is_terminal:
+    if not console.is_terminal or os.environ.get("CI", "").lower() not in ("", "0", "false"):
         return False
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode

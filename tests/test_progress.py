@@ -20,9 +20,20 @@ REPO = Path(__file__).resolve().parents[1]
 TERMINAL = Console(file=io.StringIO(), force_terminal=True)
 
 
+@pytest.fixture(autouse=True)
+def not_in_ci(monkeypatch):
+    monkeypatch.delenv("CI", raising=False)
+
+
 def test_no_bars_in_logs_and_pipes():
     assert not bars_shown(Console(file=io.StringIO()))
     assert bars_shown(TERMINAL)  # outside any Hydra run (the Python API, tests)
+
+
+@pytest.mark.parametrize("value, shown", [("true", False), ("1", False), ("false", True), ("0", True)])
+def test_no_bars_under_ci_even_when_forced_to_a_terminal(monkeypatch, value, shown):
+    monkeypatch.setenv("CI", value)  # FORCE_COLOR=1 in a CI log: rich says terminal
+    assert bars_shown(TERMINAL) is shown
 
 
 @pytest.mark.parametrize(
