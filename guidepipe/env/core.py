@@ -54,6 +54,10 @@ __all__ = [
 ]
 
 
+# How far past the leash length a robot may sit without being dragged: rounding, not a walk away.
+LEASH_TOL = 1e-9
+
+
 def reset(start: np.ndarray, goal: np.ndarray, obstacles: np.ndarray, obstacle_mask: np.ndarray) -> State:
     """Both players on the start spot, as in the recordings."""
     start = np.asarray(start, dtype=np.float64)
@@ -109,16 +113,20 @@ def step_with_human(
     human_try = state.human + params.step_size * np.take(DIRECTIONS, human_action, axis=0)
     human_collision = active & _blocked(params, human_try, rects)
 
-    # 2. Human walked away: drag the robot onto the leash disc, or hold the human back.
+    # 2. Human walked away: drag the robot onto the leash disc, or hold the human back. A robot left on
+    # the disc by a drag sits at leash +- rounding: within LEASH_TOL the leash is taut, not walked past
+    # (else a human that stays would "drag" it by 1e-14 and its own move would be lost). A human that
+    # collided drags it too (the leash holds on the last step as on every other); it is never held back.
     rel = state.robot - human_try
     dist = np.sqrt(_dot(rel, rel))
-    over = active & ~human_collision & (dist > leash)
+    over = active & (dist > leash + LEASH_TOL)
     drag_to = human_try + rel * (leash / np.maximum(dist, geometry.EPS))[:, None]
-    held = over.copy()
+    blocked_drag = over.copy()
     rows = np.flatnonzero(over)  # few games per step: test only those
     if rows.size:
-        held[rows] = _blocked(params, drag_to[rows], rects.take(rows))
-    dragged = over & ~held
+        blocked_drag[rows] = _blocked(params, drag_to[rows], rects.take(rows))
+    held = blocked_drag & ~human_collision
+    dragged = over & ~blocked_drag
     # Finished games are frozen: their human does not move either.
     human_new = np.where((held | state.done)[:, None], state.human, human_try)
 

@@ -189,6 +189,27 @@ def test_drag_into_an_obstacle_holds_the_human_back():
     assert reward == pytest.approx(STEP)
 
 
+def test_a_robot_left_on_the_leash_circle_by_rounding_keeps_its_own_move():
+    # After a drag the robot sits at 50 +- 1e-14 from the human. That is a taut leash, not a walk
+    # away: with the human staying, the robot's move toward it must be executed, not a 1e-14 "drag".
+    angles = np.random.default_rng(0).uniform(0, 2 * np.pi, 2000)
+    human = np.array([200.0, 150.0])
+    for angle in angles:
+        robot = human + 50.0 * np.array([np.cos(angle), np.sin(angle)])
+        toward = (LEFT if robot[0] > human[0] else RIGHT) if abs(np.cos(angle)) > 0.5 else (
+            UP if robot[1] > human[1] else DOWN)  # fmt: skip
+        state, *_, info = play(game(tuple(robot), tuple(human)), toward, STAY)
+        assert not info["dragged"], angle
+        assert np.abs(state.robot[0] - robot).max() == pytest.approx(P.step_size), angle
+
+
+def test_a_human_walking_into_an_obstacle_on_a_taut_leash_still_drags_the_robot():
+    # The leash holds on the last step too: |r - h| <= L after every step (DESIGN.md section 2).
+    state, _, term, _, info = play(game((150, 100), (100, 100), [(90, 90, 7, 20)]), STAY, LEFT)
+    assert term and info["human_collision"] and info["dragged"] and not info["human_held"]
+    assert_at(state, robot=(148, 100), human=(98, 100))
+
+
 @pytest.mark.parametrize(
     "human, action, obstacles",
     [((100, 100), RIGHT, [(106, 90, 10, 20)]), ((M, 100), LEFT, []), ((100, 300 - M), DOWN, [])],
