@@ -191,8 +191,21 @@ class Representation:
                 key: getattr(self.geometry, key)
                 for key in self.geometry_fields + self._extra_geometry_fields()
             },
-            "layout": self.layout,
+            "layout": self.full_layout(),
         }
+
+    def full_layout(self) -> str:
+        """``layout`` followed by the appended features, in the order ``__call__`` appends them."""
+        o, parts = self.options, [self.layout]
+        if o.human_clearance:
+            parts.append("human clearance LEFT, RIGHT, UP, DOWN (4, / max_range, capped at 1)")
+        if o.route:
+            parts.append("route hint: carrot - robot, carrot - human (4, / leash)")
+        if o.history:
+            parts.append(
+                f"human dx, dy of each of its last {o.history} steps, newest first ({2 * o.history}, / step)"
+            )
+        return "; then ".join(parts)
 
     def _extra_geometry_fields(self) -> tuple[str, ...]:
         extra = ("radius", "wall_margin", "width", "height") if self.options.human_clearance else ()

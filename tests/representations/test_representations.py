@@ -166,3 +166,14 @@ def test_states_from_arrays_broadcasts_one_map_and_checks_input():
         states_from_arrays(np.zeros((3, 2)), np.zeros((2, 2)), [1.0, 1.0], np.ones((1, 4)), [True])
     with pytest.raises(GuidepipeError, match="NaN"):
         states_from_arrays([[np.nan, 1.0]], [[1.0, 1.0]], [1.0, 1.0], np.ones((1, 4)), [True])
+
+
+def test_the_layout_in_the_metadata_names_every_appended_feature_in_order():
+    plain = build(ReprConfig(name="lidar", route=False), PARAMS).meta()["layout"]
+    assert "route" not in plain and plain.endswith("goal - robot (2)")
+    full = build(ReprConfig(name="lidar", route=True, human_clearance=True, history=2), PARAMS).meta()[
+        "layout"
+    ]
+    assert full.startswith(plain)
+    clearance, route, history = (full.index(word) for word in ("clearance", "route hint", "last 2 steps"))
+    assert clearance < route < history  # the order __call__ appends them in
