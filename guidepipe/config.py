@@ -77,8 +77,8 @@ class AgentConfig:
     name: str = "baseline"
     agents: list[str] = field(default_factory=lambda: ["baseline"])
     checkpoints: dict[str, str] = field(default_factory=dict)
-    greedy: bool = True
-    temperature: float = 1.0  # sampling from pi^(1/T): below 1 sharpens the policy (not used when greedy)
+    greedy: bool = False
+    temperature: float = 0.5  # sampling from pi^(1/T): below 1 sharpens the policy (not used when greedy)
     loop_breaking: bool = False
     plan: PlanConfig = field(default_factory=PlanConfig)
 

@@ -7,7 +7,9 @@ caller means to use) refuses a checkpoint trained on another representation.
 
 ``greedy=True`` takes the most probable action; otherwise actions are sampled with a seeded
 generator from ``pi^(1/temperature)`` (renormalised): temperature 1 is the policy itself, lower
-values sharpen it toward argmax while keeping the randomness that gets it out of dead ends.
+values sharpen it toward argmax while keeping the randomness that gets it out of dead ends. The
+defaults (sampling at temperature 0.5) are ``guidepipe evaluate``'s (conf/agent/default.yaml), so an
+agent loaded from Python plays as the README's tables were measured.
 ``greedy=True`` with ``loop_breaking=True`` samples only in games that revisit the same robot and
 human positions within the last few steps (the paper's policy-loop failure), and acts greedily
 elsewhere. With ``repr.history`` the agent remembers the positions of earlier steps, so ``act``
@@ -40,11 +42,11 @@ class LearnedAgent:
         policy: torch.nn.Module,
         representation,
         device: str | torch.device = "cpu",
-        greedy: bool = True,
+        greedy: bool = False,
         loop_breaking: bool = False,
         seed: int = 0,
         name: str = "learned",
-        temperature: float = 1.0,
+        temperature: float = 0.5,
     ) -> None:
         if not temperature > 0:
             raise GuidepipeError(
@@ -67,11 +69,11 @@ class LearnedAgent:
         path: str | Path,
         params: EnvParams,
         device: str = "cpu",
-        greedy: bool = True,
+        greedy: bool = False,
         loop_breaking: bool = False,
         seed: int = 0,
         expected: dict | None = None,
-        temperature: float = 1.0,
+        temperature: float = 0.5,
     ) -> LearnedAgent:
         """Load ``best.pt``; with ``expected`` representation metadata, refuse a mismatch."""
         from guidepipe.representations import check_compatible, from_meta

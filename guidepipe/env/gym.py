@@ -1,14 +1,19 @@
-"""gymnasium adapter: one game of the batched simulator as a ``gymnasium.Env``.
+"""gymnasium adapters: one game of the batched simulator as a ``gymnasium.Env``, a batch as a ``VectorEnv``.
 
-``gymnasium.make("guidepipe/GuideLeash-v0", repr="world", env="paper")`` after ``import guidepipe``.
-The env is a thin shell around ``core.reset`` / ``core.step`` on a batch of one: the map is drawn
-with ``maps.sample_map`` and the human's noise comes from the same generator, gymnasium's
-``self.np_random``, so ``reset(seed=s)`` fixes the whole episode for a fixed action sequence.
+``gymnasium.make("guidepipe/GuideLeash-v0", repr="world", env="paper")`` after ``import guidepipe``;
+``gymnasium.make_vec("guidepipe/GuideLeash-v0", num_envs=64, vectorization_mode="vector_entry_point")``
+steps 64 games in one call of the batched simulator (``GuideLeashVectorEnv``, autoreset on the next
+step, as gymnasium's default). Each is a thin shell around ``core.reset`` / ``core.step``: maps are
+drawn with ``maps.sample_map`` and the human's noise comes from the same generator, gymnasium's
+``np_random``, so ``reset(seed=s)`` fixes the whole episode for a fixed action sequence.
 
 Observations come from ``guidepipe.representations.build`` (any ``repr`` name: world, egocentric,
 pixel, lidar), the same code that makes the training features; ``history=k`` adds the human's
-last k moves (``repr.history``), remembered by the env across steps. Float observations get the bounds
-a representation declares (``low``/``high`` attributes) or +-inf; integer ones their dtype's range.
+last k moves (``repr.history``), remembered by the env across steps; ``repr_options`` sets the other
+``repr.*`` options (``{"route": True, "n_rays": 90}``). ``checkpoint=path/to/best.pt`` gives exactly
+the features that checkpoint was trained on (its representation, options and training goal radius),
+so a trained policy can be played in the env. Float observations are unbounded (+-inf: the route
+hint, for one, has no useful bound); integer ones (pixel) get their dtype's range.
 This module is the shell around the pure simulator: it is the only file of ``env/`` that imports
 gymnasium or other parts of the package (lazily, so the simulator stays import-light).
 """
@@ -54,22 +59,62 @@ def make_params(env: str = "paper", **overrides: Any) -> EnvParams:
     return replace(EnvParams(), **values)
 
 
-def _representation(name: str, params: EnvParams, history: int = 0):
-    """``guidepipe.representations.build`` for ``name`` with the default options (conf/repr/)."""
-    from guidepipe.representations import build
+def _representation(
+    name: str | None, params: EnvParams, history: int = 0, options: dict | None = None, checkpoint=None
+):
+    """The features: ``name`` with the default ``repr`` options, ``options`` over them and ``history``;
+    or, with ``checkpoint``, the representation that checkpoint was trained on."""
+    from guidepipe.errors import ConfigError
+    from guidepipe.representations import build, from_meta
     from guidepipe.representations.base import Options
 
-    return build({"name": name, **asdict(Options()), "history": history}, params)
+    if checkpoint is not None:
+        if name is not None or history or options:
+            raise ConfigError(
+                "GuideLeashEnv: checkpoint= brings the representation it was trained on; drop repr=, "
+                "history= and repr_options=."
+            )
+        from guidepipe.algos.checkpoint import load_checkpoint  # torch: only when a checkpoint is named
+
+        return from_meta(load_checkpoint(checkpoint).get("representation") or {}, params)
+    known = {f.name for f in fields(Options)}
+    unknown = sorted(set(options or {}) - known)
+    if unknown:
+        raise ConfigError(
+            f"GuideLeashEnv: unknown repr option(s) {unknown}; the options are {sorted(known)} "
+            "(conf/repr/, guidepipe.representations.base.Options)."
+        )
+    return build(
+        {"name": name or "world", **asdict(Options()), **(options or {}), "history": history}, params
+    )
 
 
 def _observation_space(rep) -> spaces.Box:
     dtype = np.dtype(rep.dtype)
     if np.issubdtype(dtype, np.integer):
-        info = np.iinfo(dtype)
-        low, high = getattr(rep, "low", info.min), getattr(rep, "high", info.max)
+        low, high = np.iinfo(dtype).min, np.iinfo(dtype).max
     else:
-        low, high = getattr(rep, "low", -np.inf), getattr(rep, "high", np.inf)
+        low, high = -np.inf, np.inf
     return spaces.Box(low=low, high=high, shape=tuple(rep.shape), dtype=dtype)
+
+
+def _draw_maps(params: EnvParams, n_obstacles: int, rng: np.random.Generator, count: int) -> State:
+    """``count`` new solvable games (``maps.sample_map``, one after another from ``rng``)."""
+    from guidepipe.env.maps import sample_map  # scipy: imported only when a map is drawn
+
+    drawn = [sample_map(params, n_obstacles, rng) for _ in range(count)]
+    return _games([d[0] for d in drawn], [d[1] for d in drawn], [d[2] for d in drawn])
+
+
+def _games(starts, goals, obstacles) -> State:
+    """``core.reset`` of games given as starts, goals and (K_i, 4) obstacle arrays (padded to one K)."""
+    k = max([1, *(len(o) for o in obstacles)])
+    rects = np.zeros((len(starts), k, 4))
+    mask = np.zeros((len(starts), k), dtype=bool)
+    for i, o in enumerate(obstacles):
+        rects[i, : len(o)] = np.asarray(o, dtype=np.float64).reshape(-1, 4)
+        mask[i, : len(o)] = True
+    return core.reset(np.asarray(starts, dtype=np.float64), np.asarray(goals, dtype=np.float64), rects, mask)
 
 
 class GuideLeashEnv(gymnasium.Env):
@@ -79,11 +124,13 @@ class GuideLeashEnv(gymnasium.Env):
 
     def __init__(
         self,
-        repr: str = "world",
+        repr: str | None = None,
         env: str = "paper",
         n_obstacles: int | None = None,
         render_mode: str | None = None,
         history: int = 0,
+        repr_options: dict | None = None,
+        checkpoint: str | None = None,
         **overrides: Any,
     ):
         if render_mode not in (None, *self.metadata["render_modes"]):
@@ -91,10 +138,10 @@ class GuideLeashEnv(gymnasium.Env):
         self.params = make_params(env, **overrides)
         self.n_obstacles = self.params.n_obstacles if n_obstacles is None else int(n_obstacles)
         self.render_mode = render_mode
-        self.representation = _representation(repr, self.params, history)
+        self.representation = _representation(repr, self.params, history, repr_options, checkpoint)
         from guidepipe.representations.history import PastPositions
 
-        self.past = PastPositions(history)
+        self.past = PastPositions(self.representation.options.history)
         self.observation_space = _observation_space(self.representation)
         self.action_space = spaces.Discrete(N_ACTIONS)
         self.state: State | None = None
@@ -104,16 +151,9 @@ class GuideLeashEnv(gymnasium.Env):
         super().reset(seed=seed)
         if options and "map" in options:
             start, goal, obstacles = (np.asarray(a, dtype=np.float64) for a in options["map"])
+            self.state = _games([start], [goal], [obstacles.reshape(-1, 4)])
         else:
-            from guidepipe.env.maps import sample_map  # scipy: imported only when a map is drawn
-
-            start, goal, obstacles = sample_map(self.params, self.n_obstacles, self.np_random)
-        k = max(len(obstacles), 1)
-        rects = np.zeros((1, k, 4))
-        rects[0, : len(obstacles)] = obstacles.reshape(-1, 4)
-        mask = np.zeros((1, k), dtype=bool)
-        mask[0, : len(obstacles)] = True
-        self.state = core.reset(start[None], goal[None], rects, mask)
+            self.state = _draw_maps(self.params, self.n_obstacles, self.np_random, 1)
         self.past.reset(self.state)
         return self._obs(), self._info({})
 
@@ -149,7 +189,114 @@ class GuideLeashEnv(gymnasium.Env):
         return out
 
 
+class GuideLeashVectorEnv(gymnasium.vector.VectorEnv):
+    """``num_envs`` games stepped together by the batched simulator (one ``core.step`` per call).
+
+    Autoreset on the next step (gymnasium's default): the step after a game ends ignores its action
+    and returns a new game's first observation, with reward 0 and both flags false. The arguments are
+    ``GuideLeashEnv``'s; infos are arrays over the games, with gymnasium's ``_key`` masks.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "autoreset_mode": gymnasium.vector.AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any):
+        if int(num_envs) < 1:
+            raise ValueError(f"num_envs={num_envs}; it must be at least 1.")
+        self.single = GuideLeashEnv(render_mode=render_mode, **kwargs)  # parameters, features, spaces
+        self.num_envs, self.render_mode = int(num_envs), render_mode
+        self.single_observation_space = self.single.observation_space
+        self.single_action_space = self.single.action_space
+        self.observation_space = gymnasium.vector.utils.batch_space(
+            self.single_observation_space, self.num_envs
+        )
+        self.action_space = gymnasium.vector.utils.batch_space(self.single_action_space, self.num_envs)
+        self.state: State | None = None
+        self._restart = np.zeros(self.num_envs, dtype=bool)  # games that ended on the last step
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """New games for every env (``seed`` seeds the maps and the human's noise of all of them)."""
+        super().reset(seed=seed)
+        self.state = _draw_maps(self.single.params, self.single.n_obstacles, self.np_random, self.num_envs)
+        self.single.past.reset(self.state)
+        self._restart[:] = False
+        return self._obs(), self._info({})
+
+    def step(self, actions):
+        if self.state is None:
+            raise RuntimeError("GuideLeashVectorEnv.step() called before reset().")
+        actions = np.asarray(actions, dtype=np.int64).reshape(-1)
+        if actions.shape != (self.num_envs,) or not ((actions >= 0) & (actions < N_ACTIONS)).all():
+            raise ValueError(
+                f"actions {actions.tolist()} are not {self.num_envs} values in 0..{N_ACTIONS - 1}."
+            )
+        self.single.past.push(self.state)
+        # Ended games are frozen in the step (reward 0, no flags) and replaced after it.
+        self.state, reward, terminated, truncated, info = core.step(
+            self.single.params, self.state, actions, self.np_random
+        )
+        rows = np.flatnonzero(self._restart)
+        if rows.size:
+            fresh = _draw_maps(self.single.params, self.single.n_obstacles, self.np_random, rows.size)
+            self.state = _replace_rows(self.state, rows, fresh)
+            self.single.past.restart(self.state, rows)
+        self._restart = terminated | truncated
+        return self._obs(), reward.astype(np.float64), terminated, truncated, self._info(info)
+
+    def render(self):
+        if self.render_mode != "rgb_array" or self.state is None:
+            return None
+        from guidepipe.env.render import render
+
+        return tuple(render(self.single.params, self.state, index=i) for i in range(self.num_envs))
+
+    def _obs(self) -> np.ndarray:
+        past = self.single.past.get(self.state) if self.single.past.history else None
+        return np.asarray(
+            self.single.representation(self.state, past), dtype=self.single_observation_space.dtype
+        )
+
+    def _info(self, info: dict) -> dict:
+        n = self.num_envs
+        out = {
+            key: np.asarray(info[key], dtype=bool) if key in info else np.zeros(n, bool) for key in INFO_KEYS
+        }
+        out["is_success"] = out["success"]
+        out["human_action"] = np.asarray(info.get("human_action", np.full(n, 4)), dtype=np.int64)
+        out["t"] = self.state.t.copy()
+        for key in list(out):
+            out[f"_{key}"] = np.ones(n, dtype=bool)
+        return out
+
+
+def _replace_rows(state: State, rows: np.ndarray, fresh: State) -> State:
+    """``state`` with games ``rows`` replaced by ``fresh`` (obstacle slots padded to the wider)."""
+    k = max(state.obstacles.shape[1], fresh.obstacles.shape[1])
+
+    def widen(s: State) -> State:
+        pad = k - s.obstacles.shape[1]
+        if not pad:
+            return s
+        return replace(
+            s,
+            obstacles=np.pad(s.obstacles, ((0, 0), (0, pad), (0, 0))),
+            obstacle_mask=np.pad(s.obstacle_mask, ((0, 0), (0, pad))),
+        )
+
+    state, fresh = widen(state), widen(fresh)
+    out = {}
+    for f in fields(State):
+        values = getattr(state, f.name).copy()
+        values[rows] = getattr(fresh, f.name)
+        out[f.name] = values
+    return State(**out)
+
+
 def register() -> None:
-    """Register ``guidepipe/GuideLeash-v0`` by entry-point string (the env loads on ``make``)."""
+    """Register ``guidepipe/GuideLeash-v0`` by entry-point string (the env loads on ``make``), with the
+    batched ``GuideLeashVectorEnv`` as its vector entry point."""
     if ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=ENV_ID, entry_point="guidepipe.env.gym:GuideLeashEnv")
+        gymnasium.register(
+            id=ENV_ID,
+            entry_point="guidepipe.env.gym:GuideLeashEnv",
+            vector_entry_point="guidepipe.env.gym:GuideLeashVectorEnv",
+        )

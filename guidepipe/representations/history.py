@@ -74,6 +74,11 @@ class PastPositions:
             self.reset(state)
         return self.past
 
+    def restart(self, state: State, rows: np.ndarray) -> None:
+        """Games ``rows`` of ``state`` have just started: their past is their first frame repeated."""
+        if self.history and self.past is not None:
+            self.past[rows] = np.repeat(positions(state)[rows][:, None, :], self.history, axis=1)
+
     def push(self, state: State) -> None:
         past = self.get(state)
         self.past = np.concatenate([past[:, 1:], positions(state)[:, None, :]], axis=1)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -33,3 +35,16 @@ def test_temperature_must_be_positive():
     rep = build(ReprConfig(name="world"), params)
     with pytest.raises(GuidepipeError, match="agent.temperature=0"):
         LearnedAgent(make_policy(rep.shape, [8]), rep, temperature=0.0)
+
+
+def test_the_python_defaults_play_as_evaluate_does():
+    import inspect
+
+    from omegaconf import OmegaConf
+
+    from guidepipe.config import AgentConfig
+
+    yaml = OmegaConf.load(Path(__file__).resolve().parents[2] / "conf" / "agent" / "default.yaml")
+    for signature in (inspect.signature(LearnedAgent), inspect.signature(LearnedAgent.from_checkpoint)):
+        assert signature.parameters["greedy"].default is yaml.greedy is AgentConfig.greedy
+        assert signature.parameters["temperature"].default == yaml.temperature == AgentConfig.temperature

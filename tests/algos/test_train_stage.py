@@ -160,7 +160,7 @@ def test_learned_agent_acts_on_a_batch_and_refuses_another_representation(compos
     _, states = write_processed_like(cfg)
     path = train.run(cfg, NullTracker())["checkpoint"]
     params = env_params(cfg.collect_env, cfg.human)
-    agent = LearnedAgent.from_checkpoint(path, params, device="auto")
+    agent = LearnedAgent.from_checkpoint(path, params, device="auto", greedy=True)
     actions = agent.act(states)
     assert actions.shape == (len(states.robot),) and actions.dtype.kind == "i"
     assert np.mean(actions == BaselineAgent().act(states)) > 0.7  # it learned the data's rule

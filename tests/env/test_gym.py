@@ -159,3 +159,92 @@ def test_history_observation_shows_the_humans_last_move():
     moved = (env.state.human - before)[0] / env.params.step_size
     np.testing.assert_allclose(obs[-4:-2], moved)
     np.testing.assert_allclose(obs[-2:], 0.0)
+
+
+def test_repr_options_reach_the_features_and_unknown_ones_are_refused():
+    env = GuideLeashEnv(repr="lidar", env="recordings", repr_options={"route": True, "n_rays": 90})
+    assert env.observation_space.shape == (3 * 90 + 2 + 4,)  # rays, goal offset, route hint
+    obs, _ = env.reset(seed=3)
+    assert env.observation_space.contains(obs)
+    with pytest.raises(ConfigError, match="n_ray"):
+        GuideLeashEnv(repr="lidar", repr_options={"n_ray": 90})
+
+
+def test_checkpoint_gives_the_features_the_policy_was_trained_on(tmp_path):
+    from guidepipe.agents.learned import LearnedAgent
+    from guidepipe.algos.checkpoint import FORMAT, VERSION, atomic_save
+    from guidepipe.algos.networks import make_policy
+    from guidepipe.representations import build
+    from guidepipe.representations.base import Options
+
+    trained_on = make_params("recordings")  # goal radius 12.5, as the default data
+    rep = build({**asdict(Options()), "name": "lidar", "route": True, "n_rays": 36}, trained_on)
+    policy = make_policy(rep.shape, [8])
+    ckpt = {"format": FORMAT, "version": VERSION, "representation": rep.meta(), "obs_shape": list(rep.shape),
+            "model": {"name": "bc", "filter": "none", "hidden": [8]}, "policy": policy.state_dict()}  # fmt: skip
+    atomic_save(ckpt, tmp_path / "best.pt")
+    env = gymnasium.make(ENV_ID, env="paper", checkpoint=str(tmp_path / "best.pt"))
+    agent = LearnedAgent.from_checkpoint(tmp_path / "best.pt", env.unwrapped.params)
+    obs, _ = env.reset(seed=0)
+    for _ in range(20):
+        state = env.unwrapped.state
+        np.testing.assert_array_equal(obs, agent.representation(state)[0])
+        obs, *_ = env.step(int(agent.act(state)[0]))
+    assert env.unwrapped.representation.geometry.goal_radius == 12.5  # the training goal disc
+    with pytest.raises(ConfigError, match="checkpoint="):
+        GuideLeashEnv(repr="lidar", checkpoint=str(tmp_path / "best.pt"))
+
+
+def _vector(num_envs: int, **kwargs):
+    return gymnasium.make_vec(ENV_ID, num_envs=num_envs, vectorization_mode="vector_entry_point", **kwargs)
+
+
+def test_make_vec_gives_the_batched_vector_env():
+    from guidepipe.env.gym import GuideLeashVectorEnv
+
+    envs = _vector(6, repr="lidar", env="recordings")
+    assert isinstance(envs, GuideLeashVectorEnv)
+    assert isinstance(gymnasium.make_vec(ENV_ID, num_envs=2), GuideLeashVectorEnv)  # the default mode
+    assert envs.observation_space.shape == (6, 1082) and envs.action_space.shape == (6,)
+    obs, info = envs.reset(seed=0)
+    assert envs.observation_space.contains(obs) and info["t"].tolist() == [0] * 6
+    assert len({tuple(goal) for goal in envs.state.goal}) == 6  # six different maps
+    obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
+    assert obs.shape == (6, 1082) and reward.shape == terminated.shape == truncated.shape == (6,)
+    assert info["t"].tolist() == [1] * 6 and info["_success"].all()
+    with pytest.raises(ValueError, match="6 values"):
+        envs.step(np.zeros(5, dtype=int))
+
+
+def test_one_game_of_the_vector_env_is_the_single_env():
+    # Same seed, same actions: the vector env's draws (maps, then the human's noise) match the env's.
+    single, batch = (
+        GuideLeashEnv(repr="egocentric", env="recordings"),
+        _vector(1, repr="egocentric", env="recordings"),
+    )
+    obs, _ = single.reset(seed=5)
+    vobs, _ = batch.reset(seed=5)
+    actions = np.random.default_rng(1).integers(0, 5, 300)
+    for action in actions:
+        np.testing.assert_array_equal(vobs[0], obs)
+        obs, reward, terminated, truncated, _ = single.step(int(action))
+        vobs, vreward, vterminated, vtruncated, _ = batch.step([action])
+        assert (vreward[0], vterminated[0], vtruncated[0]) == (reward, terminated, truncated)
+        if terminated or truncated:
+            break
+
+
+def test_the_vector_env_resets_an_ended_game_on_its_next_step():
+    envs = _vector(3, max_steps=4, history=2, repr="lidar")
+    envs.reset(seed=2)
+    goals = envs.state.goal.copy()
+    for _ in range(4):
+        _, _, terminated, truncated, _ = envs.step([4, 4, 4])
+    assert (terminated | truncated).all()  # every game over by the step limit
+    obs, reward, terminated, truncated, info = envs.step([1, 1, 1])  # ignored: new games start
+    assert not (terminated | truncated).any() and (reward == 0).all() and info["t"].tolist() == [0, 0, 0]
+    assert not np.allclose(envs.state.goal, goals)  # new maps
+    assert (envs.state.robot == envs.state.human).all()  # both on the start spot
+    assert np.all(obs[:, -4:] == 0)  # the human's motion history starts afresh
+    _, reward, *_ = envs.step([4, 4, 4])
+    assert (reward < 0).all()  # playing again
