@@ -22,7 +22,9 @@ from guidepipe.representations.history import COLUMNS, FEATURES_PER_STEP, motion
 from guidepipe.representations.route import N_FEATURES as ROUTE_FEATURES
 from guidepipe.representations.route import route_hint
 
-SCHEMA_VERSION = 2  # 2: lidar rays see through the goal / human disc they start in
+SCHEMA_VERSION = (
+    3  # 2: lidar rays see through the goal / human disc they start in; 3: off the map, from its border
+)
 
 
 # The appended-feature options, newer than some stored metadata: missing means the default.

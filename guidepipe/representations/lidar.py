@@ -18,8 +18,11 @@ agent sees what it was trained on. The human is a disc of the player ``radius``.
 the rectangles; the map border is a wall. A ray that starts inside the goal disc or the human's
 disc passes through it (no hit): standing in the goal region or on the human's spot (as at reset)
 must not blind the robot to everything else, which is what reading 0 on every ray would do (the
-goal offset still says where the goal is). A ray starting inside an obstacle or off the map reads
-obstacle 0 (not reachable in a game).
+goal offset still says where the goal is). A ray starting inside an obstacle reads obstacle 0 (not
+reachable in a game). A robot off the map (the recorded guides leave it by up to 46 units: 7.5% of
+the recordings' rows; never in the simulator) casts its rays from the nearest point of the map, as
+if it stood on the border: from outside, the wall would hide the human and everything else, and
+those rows would teach the policy nothing. The goal offset uses the robot's own position.
 
 Vectorized over states x rays x shapes in float32: rays are grouped by quadrant so each slab test
 needs no min/max of entry and exit; per quadrant only the (state, rectangle) pairs that can be
@@ -83,7 +86,10 @@ class Lidar(Representation):
         out = np.empty((batch, 3 * n + 2), dtype=np.float32)
         for s in range(0, batch, CHUNK):
             e = min(s + CHUNK, batch)
-            rays = self._cast(robot[s:e], human[s:e], goal[s:e], rects[s:e], mask[s:e])
+            origin = np.clip(
+                robot[s:e], 0.0, (self.geometry.width, self.geometry.height)
+            )  # off the map: its border
+            rays = self._cast(origin, human[s:e], goal[s:e], rects[s:e], mask[s:e])
             out[s:e, : 3 * n] = rays.reshape(e - s, 3 * n)
         out[:, 3 * n :] = (goal - robot) / (self.geometry.width, self.geometry.height)
         return out
@@ -143,8 +149,7 @@ class Lidar(Representation):
             ahead = in_range & (x_far >= 0) & (y_far >= 0)
             _min_over_rects(acc, ahead, (x_near, x_far, y_near, y_far), inv_x, inv_y)
             out[:, rays] = acc
-        outside_map = (ox < 0) | (ox > width) | (oy < 0) | (oy > height)
-        out[inside | outside_map] = 0.0
+        out[inside] = 0.0
 
 
 def _disc_distances(cx, cy, q2, dx, dy) -> np.ndarray:

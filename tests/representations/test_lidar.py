@@ -173,11 +173,22 @@ def test_rays_starting_inside_a_disc_see_through_it():
     on_human, _ = channels(rep, one_state(robot=(200.0, 150.0), human=(200.0, 150.0), goal=(260.0, 150.0)))
     assert np.all(on_human[1] == pytest.approx(R))
     assert on_human[0, RIGHT_RAY] == pytest.approx(60.0 - PARAMS.goal_radius, abs=1e-3)
-    # Not reachable in a game, but defined: inside an obstacle or outside the map reads obstacle 0.
+    # Not reachable in a game, but defined: inside an obstacle reads obstacle 0.
     in_obstacle, _ = channels(rep, one_state(robot=(200.0, 150.0), rects=[(190.0, 140.0, 20.0, 20.0)]))
     assert np.all(in_obstacle[2] == 0.0)
-    off_map, _ = channels(rep, one_state(robot=(-3.0, 150.0)))
-    assert np.all(off_map[2] == 0.0)
+
+
+def test_a_robot_off_the_map_sees_from_the_nearest_border_point():
+    # Recorded guides leave the map (no wall check then): the rays start where it meets the map, so
+    # the human and the obstacles stay in view, and the goal offset keeps the robot's own position.
+    rep = lidar()
+    human, goal, rects = (20.0, 150.0), (300.0, 200.0), [(60.0, 100.0, 20.0, 20.0)]
+    off = rep(one_state(robot=(-23.0, 150.0), human=human, goal=goal, rects=rects))
+    border = rep(one_state(robot=(0.0, 150.0), human=human, goal=goal, rects=rects))
+    np.testing.assert_array_equal(off[:, : 3 * N], border[:, : 3 * N])
+    rays, _ = channels(rep, one_state(robot=(-23.0, 150.0), human=human, goal=goal, rects=rects))
+    assert rays[1, RIGHT_RAY] == pytest.approx(20.0 - PARAMS.radius, abs=1e-3)  # the human, seen
+    np.testing.assert_allclose(off[0, 3 * N :], (np.array(goal) - (-23.0, 150.0)) / (400, 300), rtol=1e-6)
 
 
 # --- vectorized == reference --------------------------------------------------------------------
