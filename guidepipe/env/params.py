@@ -7,6 +7,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+# The rules' version: part of the address of scripted data and checkpoints, so data and models made
+# by older rules are not reused. 2: a robot on the leash circle by rounding is not dragged (it keeps
+# its move), and a human colliding on a taut leash drags the robot.
+SIMULATOR_VERSION = 2
+
 LEFT, RIGHT, UP, DOWN, STAY = 0, 1, 2, 3, 4
 N_ACTIONS = 5
 ACTION_NAMES = ("left", "right", "up", "down", "stay")

@@ -31,7 +31,7 @@ from guidepipe.data.raw import read_manifest, write_raw
 from guidepipe.env.core import reset, step_with_human
 from guidepipe.env.human import human_policy
 from guidepipe.env.maps import Maps, NoSolvableMapError, sample_maps, sample_mixed_maps
-from guidepipe.env.params import STAY, EnvParams
+from guidepipe.env.params import SIMULATOR_VERSION, STAY, EnvParams
 from guidepipe.errors import GuidepipeError
 from guidepipe.progress import step_progress
 from guidepipe.tracking import Tracker, flatten
@@ -126,9 +126,18 @@ def collect_scripted(cfg: DictConfig, console: Console) -> tuple[pd.DataFrame, p
     return frames, maps_df, {}
 
 
-def fingerprint(cfg: DictConfig) -> dict:
-    """What the raw data depends on: the config sections, plus the input files' hash for an import."""
+def raw_config(cfg: DictConfig) -> dict:
+    """The config sections raw data is made from, and for scripted games the simulator's version
+    (they are played by its rules; an import only reads files)."""
     config = keys.sections(cfg, raw_sections(cfg))
+    if cfg.collect.source != "import":
+        config["simulator"] = SIMULATOR_VERSION
+    return config
+
+
+def fingerprint(cfg: DictConfig) -> dict:
+    """What the raw data depends on: ``raw_config``, plus the input files' hash for an import."""
+    config = raw_config(cfg)
     out = {"config": config, "config_hash": keys.digest(config)}
     if cfg.collect.source == "import":
         folder = keys.resolve_input(cfg, cfg.collect.path)
@@ -149,9 +158,15 @@ def existing(cfg: DictConfig, target, fp: dict) -> dict | None:
     change = keys.describe_changes(manifest.get("config", {}), fp["config"]) or "the input files changed"
     raise GuidepipeError(
         f"{target} already holds a dataset made with a different config ({change}). It is kept, not "
-        f"overwritten: run with collect.name={cfg.collect.name}-{fp['config_hash'][:6]} to keep both, or delete "
+        f"overwritten: run with collect.name={cfg.collect.name}-{_suffix(fp)} to keep both, or delete "
         f"{target} to replace it."
     )
+
+
+def _suffix(fp: dict) -> str:
+    """A name suffix for these settings and input files (the config hash alone repeats when only the
+    recordings changed)."""
+    return keys.digest([fp["config_hash"], fp.get("input_hash")], 6)
 
 
 def print_summary(console: Console, manifest: dict, seconds: float) -> None:

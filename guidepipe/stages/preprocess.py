@@ -30,7 +30,7 @@ from guidepipe.data.transitions import build_transitions
 from guidepipe.errors import GuidepipeError
 from guidepipe.progress import bars_shown
 from guidepipe.representations.history import past_from_frames
-from guidepipe.stages.collect import raw_sections
+from guidepipe.stages.collect import raw_config, raw_sections
 from guidepipe.tracking import Tracker, flatten
 
 SUMMARY = "remove idle frames, build world/egocentric/pixel/lidar features, split -> data/processed/"
@@ -41,9 +41,9 @@ def load_raw(cfg: DictConfig) -> RawDataset:
     """The raw dataset this config names, checked to come from this config's collect sections."""
     make = keys.command("collect", cfg, raw_sections(cfg))
     raw = read_raw(keys.raw_dir(cfg), missing_hint=f"Make it with `{make}`.")
-    wanted = keys.digest(keys.sections(cfg, raw_sections(cfg)))
-    if raw.manifest.get("config_hash") != wanted:
-        change = keys.describe_changes(raw.manifest.get("config", {}), keys.sections(cfg, raw_sections(cfg)))
+    config = raw_config(cfg)
+    if raw.manifest.get("config_hash") != keys.digest(config):
+        change = keys.describe_changes(raw.manifest.get("config", {}), config)
         raise GuidepipeError(
             f"{raw.path} was collected with a different config than this one ({change}). Use the config it "
             f"was made with, or collect this one under its own name: `{make} collect.name=<new name>` and pass the "
