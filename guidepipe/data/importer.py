@@ -57,8 +57,10 @@ GAME_COLUMNS = (
     "P2_Crashed",
 )
 HUMAN_LABEL_ACTION = np.array([LEFT, RIGHT, DOWN, UP, STAY])  # the human's codes 2 and 3 are swapped
-GAME_RE = re.compile(r"game_data_(\d+)\.csv$")
-MAP_RE = re.compile(r"map_data_(\d+)\.csv$")
+# File names as any case (game_data_07.CSV, as some tools export): the number is what pairs them.
+GAME_RE = re.compile(r"game_data_(\d+)\.csv$", re.IGNORECASE)
+MAP_RE = re.compile(r"map_data_(\d+)\.csv$", re.IGNORECASE)
+OFF_MAP_LEASHES = 1.2  # how far off the map (in leash lengths) a recorded player may be
 CSV_FIX = "Re-export it as comma-separated UTF-8 text with the header of the recorded format, or remove it."
 
 
@@ -322,8 +324,11 @@ def check_labels(g: pd.DataFrame, path: Path) -> None:
 
 
 def check_positions(g: pd.DataFrame, path: Path, params: EnvParams) -> None:
-    """Players may leave the map a little (the recordings had no wall check), not by more than a leash."""
-    slack = params.leash
+    """Players may leave the map a little (the recordings had no wall check): the human by a step as it
+    collides with the border, the guide by a (stretched) leash beyond it; a position farther off means
+    the game was recorded on a larger map. The recordings' leash stretches to 52.2 (of 50), so the bound
+    is 1.2 leash lengths (60): a guide 50 beyond a human 2 off the map is a real game (game 56)."""
+    slack = OFF_MAP_LEASHES * params.leash
     for col, size in (
         ("P1_X", params.width),
         ("P1_Y", params.height),
@@ -334,8 +339,10 @@ def check_positions(g: pd.DataFrame, path: Path, params: EnvParams) -> None:
         bad = np.flatnonzero((v < -slack) | (v > size + slack))
         if bad.size:
             raise GuidepipeError(
-                f"{path} {_line(int(bad[0]))}, column {col}: {v[bad[0]]:g} is more than a leash ({slack:g}) off the "
-                f"map (0..{size:g}). Fix the file, or set collect_env.width/height to the recorded map size."
+                f"{path} {_line(int(bad[0]))}, column {col}: {v[bad[0]]:g} is more than {OFF_MAP_LEASHES:g} leash "
+                f"lengths ({slack:g}) off the map (0..{size:g}), farther than a player of this map can walk. If the "
+                "games were recorded on a larger map, set collect_env.width/height to its size; else fix or remove "
+                "the game."
             )
 
 

@@ -81,12 +81,13 @@ def collision_game():
 
 @pytest.fixture
 def recorded():
-    """The fixture writers: ``recorded.write_game``, ``recorded.success_game()``, ``recorded.GAME_HEADER``..."""
+    """The fixture writers: ``recorded.write_game``, ``recorded.success_game()``, ``recorded.game_rows``..."""
     return SimpleNamespace(
         GAME_HEADER=GAME_HEADER,
         write_game=write_game,
         success_game=success_game,
         collision_game=collision_game,
+        game_rows=game_rows,
     )
 
 

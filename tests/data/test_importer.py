@@ -105,7 +105,7 @@ def _break(folder: Path, case: str, header: str) -> str:
         cells[6] = "900"
         lines[1] = ",".join(cells)
         game.write_text("\n".join(lines) + "\n")
-        return "game_data_01.csv row 0 (line 2), column P2_X: 900 is more than a leash (50) off the map"
+        return "game_data_01.csv row 0 (line 2), column P2_X: 900 is more than 1.2 leash lengths (60) off the map"
     if case == "unreadable csv":
         game.write_bytes(b"\xff\xfe\x00garbage")
         return "Re-export it as comma-separated UTF-8 text"
@@ -303,3 +303,24 @@ def test_a_partial_import_is_not_refused_as_changed(games, compose_cfg):
     )
     with pytest.raises(GuidepipeError, match="changed after"):
         _check_recordings_unchanged(cfg, raw)
+
+
+def test_file_names_in_upper_case_pair_up_as_in_lower_case(recorded, tmp_path):
+    folder = tmp_path / "rec"
+    recorded.write_game(folder, 0, recorded.success_game())
+    recorded.write_game(folder, 1, recorded.success_game())
+    for name in ("game_data_01.csv", "map_data_01.csv"):
+        (folder / name).rename(folder / name.replace(".csv", ".CSV"))  # as some tools export
+    frames, maps, summary = import_recordings(folder, PARAMS)
+    assert maps.episode.tolist() == [0, 1] and summary["games"] == 2
+
+
+def test_a_guide_a_leash_beyond_a_human_off_the_map_is_a_real_game(recorded, tmp_path):
+    # As in recorded game 56: the guide walks a leash past the bottom border, the human follows and
+    # collides with it (its centre at y 302), dragging the guide to y 352, more than a leash off the map.
+    walk = [(3, None, 0, 4, None, 0)] * 25  # guide down to y 346, the human at 296
+    follow = [(4, (0, 2), 0, 2, None, 0)] * 2 + [(4, (0, 2), 0, 2, None, 1)]  # human down, guide dragged
+    rows = recorded.game_rows((100, 296), walk + follow)
+    recorded.write_game(tmp_path / "rec", 0, rows, success=False)
+    frames, _, summary = import_recordings(tmp_path / "rec", PARAMS)
+    assert frames.robot_y.max() == 350 and frames.human_collision.iloc[-1]  # the state before the last row
