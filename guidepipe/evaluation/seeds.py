@@ -12,12 +12,18 @@ from __future__ import annotations
 import numpy as np
 from omegaconf import DictConfig, OmegaConf, open_dict
 
+from guidepipe.env.human import COLLISION_CAUSES
 from guidepipe.evaluation.metrics import PAIRED_COLUMNS, is_missing
 from guidepipe.evaluation.stats import seed_bootstrap
 from guidepipe.stages.variants import PLAN_SUFFIX, split_name
 
 SEED_TAG = "@seed"
-MEAN_KEYS = ("human_collision_rate", "timeout_rate", "loop_rate", "robot_bumps_per_game")
+MEAN_KEYS = (
+    "human_collision_rate", *(f"collision_{cause}_rate" for cause in COLLISION_CAUSES.values()),
+    "timeout_rate", "loop_rate", "robot_bumps_per_game", "mean_return",
+)  # fmt: skip
+# means over the seeds where every seed's row has them (agents with lookahead)
+OPTIONAL_MEAN_KEYS = ("lookahead_searched_rate", "lookahead_replaced_rate")
 
 
 def tagged(name: str, seed: int | None) -> str:
@@ -81,6 +87,7 @@ def summary_rows(rows: list[dict], outcomes: dict[tuple[str, str], np.ndarray]) 
             "suite": suite,
             "n_obstacles": members[0].get("n_obstacles"),
             "games": games,
+            "successes": int(success.sum()),  # over all the seeds' games (games x n_seeds)
             "n_seeds": len(members),
             "train_seeds": ",".join(str(s) for s in seeds if s is not None),
             "seed_success_rates": ",".join(f"{r['success_rate']:.4f}" for r in members),
@@ -89,6 +96,11 @@ def summary_rows(rows: list[dict], outcomes: dict[tuple[str, str], np.ndarray]) 
             "success_ci_high": high,
             **{k: float(np.mean([r[k] for r in members])) for k in MEAN_KEYS},
             "mean_steps_to_success": _mean_present(r.get("mean_steps_to_success") for r in members),
+            **{
+                k: float(np.mean([r[k] for r in members]))
+                for k in OPTIONAL_MEAN_KEYS
+                if all(k in r for r in members)
+            },
         }
         bc, plain = partners(tagged(agent, seeds[0]))
         for kind, other in (("baseline", "baseline"), ("bc", bc), ("plain", plain)):

@@ -90,8 +90,8 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
 
 
 def _row_metrics(prefix: str, row: dict) -> dict:
-    """A results row as MLflow metrics under ``prefix``: the figures it has (a seed summary row has no
-    collision causes: null in results.json, where baseline's row beside it has them)."""
+    """A results row as MLflow metrics under ``prefix``: the figures it has (only agents with lookahead
+    have the lookahead rates; a missing or null figure is left out)."""
     keys = ["success_rate", "success_ci_low", "success_ci_high", "human_collision_rate", "loop_rate"]
     keys += [f"collision_{n}_rate" for n in COLLISION_CAUSES.values()]
     keys += [*PAIRED_KEYS, *LOOKAHEAD_KEYS]

@@ -85,10 +85,14 @@ def test_summary_rows_average_each_agent_over_its_seeds():
             "success_rate": float(won.mean()),
             "success_ci_low": wilson_interval(int(won.sum()), won.size)[0],
             "human_collision_rate": 0.1,
+            "collision_random_step_rate": 0.04,
+            "collision_follow_run_rate": 0.05 if name.endswith("0") else 0.03,
+            "collision_pull_rate": 0.01,
             "timeout_rate": 0.0,
             "loop_rate": 0.0,
             "robot_bumps_per_game": 1.0,
             "mean_steps_to_success": 100.0,
+            "mean_return": float(won.mean()) - 0.5,
         }
         for (name, suite), won in outcomes.items()
     ]
@@ -104,7 +108,9 @@ def test_summary_rows_average_each_agent_over_its_seeds():
         and afbc["diff_vs_bc_ci_low"] < 0.1 < afbc["diff_vs_bc_ci_high"]
     )
     assert bc["diff_vs_baseline"] == pytest.approx(0.2) and "diff_vs_bc" not in bc
-    assert bc["games"] == 10
+    assert bc["games"] == 10 and bc["successes"] == 14  # 6 + 8 of the two seeds' 10 games
+    assert bc["collision_follow_run_rate"] == pytest.approx(0.04) and bc["collision_pull_rate"] == 0.01
+    assert bc["mean_return"] == pytest.approx(0.2)  # every column of a results row has its mean
 
 
 @pytest.fixture(scope="module")
