@@ -324,3 +324,21 @@ def test_a_guide_a_leash_beyond_a_human_off_the_map_is_a_real_game(recorded, tmp
     recorded.write_game(tmp_path / "rec", 0, rows, success=False)
     frames, _, summary = import_recordings(tmp_path / "rec", PARAMS)
     assert frames.robot_y.max() == 350 and frames.human_collision.iloc[-1]  # the state before the last row
+
+
+def test_the_name_suggested_for_changed_recordings_is_new_each_time(recorded, compose_cfg, tmp_path):
+    import re
+
+    folder = tmp_path / "rec"
+    recorded.write_game(folder, 0, recorded.success_game())
+    cfg = compose_cfg("collect=import", f"collect.path={folder}", "collect.name=rec")
+    collect.run(cfg, NullTracker())
+    suggested = []
+    for n in (1, 2):  # a game more each time: the config is the same, the recordings are not
+        recorded.write_game(folder, n, recorded.success_game())
+        with pytest.raises(GuidepipeError, match="the input files changed") as err:
+            collect.run(cfg, NullTracker())
+        suggested.append(re.search(r"collect.name=(\S+) to keep both", str(err.value)).group(1))
+        collect.run(compose_cfg("collect=import", f"collect.path={folder}", f"collect.name={suggested[-1]}"),
+                    NullTracker())  # fmt: skip
+    assert suggested[0] != suggested[1]  # following the second advice does not meet the first dataset
