@@ -155,7 +155,16 @@ def existing(cfg: DictConfig, target, fp: dict) -> dict | None:
     )
     if same:
         return manifest
-    change = keys.describe_changes(manifest.get("config", {}), fp["config"]) or "the input files changed"
+    old = manifest.get("config", {})
+    if (
+        fp["config"].get("simulator") != old.get("simulator")
+        and {**old, "simulator": None} == {**fp["config"], "simulator": None}
+    ):  # the same settings played by older rules: derived data, made again (as train does with old checkpoints)
+        print(
+            f"note: {target} was played by an older simulator (version {old.get('simulator', 1)}); collecting it again."
+        )
+        return None
+    change = keys.describe_changes(old, fp["config"]) or "the input files changed"
     raise GuidepipeError(
         f"{target} already holds a dataset made with a different config ({change}). It is kept, not "
         f"overwritten: run with collect.name={cfg.collect.name}-{_suffix(fp)} to keep both, or delete "

@@ -76,6 +76,18 @@ def test_rerun_reuses_and_a_changed_config_is_refused(compose_cfg, tmp_path):
         preprocess.run(compose_cfg(*SMALL, "human.epsilon=0.3", stage="preprocess"), NullTracker())
 
 
+def test_scripted_data_of_an_older_simulator_is_collected_again(compose_cfg, tmp_path, monkeypatch, capsys):
+    collect.run(compose_cfg(*SMALL), NullTracker())
+    monkeypatch.setattr(collect, "SIMULATOR_VERSION", collect.SIMULATOR_VERSION + 1)  # the rules changed
+    again = collect.run(compose_cfg(*SMALL), NullTracker())
+    assert not again["reused"] and "older simulator" in capsys.readouterr().out
+    manifest = read_raw(tmp_path / "data/raw/scripted").manifest
+    assert manifest["config"]["simulator"] == collect.SIMULATOR_VERSION
+    assert collect.run(compose_cfg(*SMALL), NullTracker())["reused"]  # and then reused
+    with pytest.raises(GuidepipeError, match="collect.games: 4 -> 5"):  # other settings: still refused
+        collect.run(compose_cfg(*SMALL, "collect.games=5"), NullTracker())
+
+
 def test_missing_raw_names_the_collect_command(compose_cfg, tmp_path):
     with pytest.raises(GuidepipeError) as err:
         preprocess.run(compose_cfg(*SMALL, "repr=world", stage="preprocess"), NullTracker())
