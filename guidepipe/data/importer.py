@@ -98,7 +98,8 @@ def check_widths(text: str, path: Path) -> None:
             continue  # a blank line
         n = len(fields)
         if n < named:
-            why = f"only {n} of the header's {len(header)} fields: the row is cut short (the file truncated?)"
+            missing = ", ".join(h.strip() for h in header[n:]) or "?"
+            why = f"only {n} of the header's {len(header)} fields (no {missing}): the row is cut short"
         elif n > len(header):
             why = f"{n} fields, more than the header's {len(header)} (a value too many, or a trailing comma)"
         else:

@@ -142,8 +142,13 @@ def build(cfg: DictConfig, raw: RawDataset, target, console: Console) -> dict:
     if episodes < 2:  # train needs an episode on each side of the split
         raise GuidepipeError(
             f"{raw.path} holds {episodes} episode with frames left after removing idle ones; the split by "
-            "episode needs at least 2 (one for training, one for validation). Collect more games "
-            "(collect.games) under a new collect.name."
+            "episode needs at least 2 (one for training, one for validation). "
+            + (
+                "Add recorded games to collect.path (or raise collect.games if it limits the import) and "
+                "import them under a new collect.name."
+                if cfg.collect.source == "import"
+                else "Collect more games (collect.games) under a new collect.name."
+            )
         )
     sections = keys.sections(cfg, keys.PROCESSED_SECTIONS)
     meta = {

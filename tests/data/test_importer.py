@@ -111,7 +111,7 @@ def _break(folder: Path, case: str, header: str) -> str:
         return "Re-export it as comma-separated UTF-8 text"
     if case == "row cut mid-row":  # the flags survive the cut: without a width check it imports
         game.write_text("\n".join(lines[:-1] + [",".join(lines[-1].split(",")[:10])]))
-        return "game_data_01.csv line 4 holds only 10 of the header's 13 fields: the row is cut short"
+        return "game_data_01.csv line 4 holds only 10 of the header's 13 fields (no P2_ReachedGoal, P2_Score, Timestamp): the row is cut short"
     if case == "trailing comma on the rows":  # pandas would take P1_X as the index, shifting the columns
         game.write_text("\n".join([lines[0]] + [ln + "," for ln in lines[1:]]) + "\n")
         return "game_data_01.csv line 2 holds 14 fields, more than the header's 13"
@@ -342,3 +342,13 @@ def test_the_name_suggested_for_changed_recordings_is_new_each_time(recorded, co
         collect.run(compose_cfg("collect=import", f"collect.path={folder}", f"collect.name={suggested[-1]}"),
                     NullTracker())  # fmt: skip
     assert suggested[0] != suggested[1]  # following the second advice does not meet the first dataset
+
+
+def test_one_recorded_game_is_too_few_and_the_hint_says_where_more_come_from(recorded, compose_cfg, tmp_path):
+    from guidepipe.stages import preprocess
+
+    recorded.write_game(tmp_path / "rec", 0, recorded.success_game())
+    overrides = ("collect=import", f"collect.path={tmp_path / 'rec'}", "repr=world")
+    collect.run(compose_cfg(*overrides), NullTracker())
+    with pytest.raises(GuidepipeError, match="Add recorded games to collect.path"):
+        preprocess.run(compose_cfg(*overrides, stage="preprocess"), NullTracker())
