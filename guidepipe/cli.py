@@ -187,10 +187,12 @@ def group_options(sections: list[str]) -> dict[str, list[str]]:
     choice, and experiment's."""
     found = {}
     for group in [*sections, "experiment"]:
-        folder = conf_dir() / group
+        folder, label = conf_dir() / group, group
+        if group == "collect_env":  # the env group's options, chosen as env@collect_env=...
+            folder, label = conf_dir() / "env", "env@collect_env"
         options = sorted(p.stem for p in folder.glob("*.yaml")) if folder.is_dir() else []
         if options and options != ["default"]:  # a group with one option offers no choice
-            found[group] = options
+            found[label] = options
     return found
 
 

@@ -13,11 +13,22 @@ SUMMARIES = {
 }
 STAGES = tuple(SUMMARIES)
 
-# Config sections shown by `guidepipe STAGE --help`.
+# Config sections shown by `guidepipe STAGE --help`: every one its output depends on, and where it goes.
 SECTIONS = {
-    "collect": ["collect", "collect_env", "human", "paths"],
-    "preprocess": ["collect", "repr", "preprocess", "paths"],
-    "train": ["model", "train", "repr", "collect", "tracking", "paths"],
+    "collect": ["collect", "collect_env", "human", "seed", "paths"],
+    "preprocess": ["collect", "collect_env", "human", "repr", "preprocess", "seed", "paths"],
+    "train": [
+        "model",
+        "train",
+        "repr",
+        "preprocess",
+        "collect",
+        "collect_env",
+        "human",
+        "seed",
+        "tracking",
+        "paths",
+    ],
     "evaluate": ["agent", "env", "human", "evaluate", "tracking", "paths"],
     "report": ["report", "tracking", "paths"],
     "all": None,
