@@ -185,11 +185,12 @@ def show_stage_help(stage: str, overrides: list[str]) -> None:
 def group_options(sections: list[str]) -> dict[str, list[str]]:
     """The options of every config group among ``sections`` (conf/<group>/*.yaml) that offers a
     choice, and experiment's."""
+    from guidepipe.data.keys import GROUP_OF
+
     found = {}
     for group in [*sections, "experiment"]:
-        folder, label = conf_dir() / group, group
-        if group == "collect_env":  # the env group's options, chosen as env@collect_env=...
-            folder, label = conf_dir() / "env", "env@collect_env"
+        yaml_group = GROUP_OF.get(group, group)  # collect_env's options are env's: env@collect_env=...
+        folder, label = conf_dir() / yaml_group, group if yaml_group == group else f"{yaml_group}@{group}"
         options = sorted(p.stem for p in folder.glob("*.yaml")) if folder.is_dir() else []
         if options and options != ["default"]:  # a group with one option offers no choice
             found[label] = options

@@ -76,20 +76,12 @@ class LearnedAgent:
         temperature: float = 0.5,
     ) -> LearnedAgent:
         """Load ``best.pt``; with ``expected`` representation metadata, refuse a mismatch."""
-        from guidepipe.representations import check_compatible, from_meta
+        from guidepipe.representations import check_compatible
 
         ckpt = load_checkpoint(path)
-        meta = ckpt.get("representation") or {}
-        if not meta:
-            raise GuidepipeError(f"checkpoint {path} has no representation metadata; train it again.")
+        representation = _representation_of(ckpt, path, params)
         if expected is not None:
-            _refuse_mismatch(path, meta, expected, check_compatible)
-        representation = from_meta(meta, params)
-        if list(representation.shape) != list(ckpt["obs_shape"]):
-            raise GuidepipeError(
-                f"checkpoint {path} was trained on observations of shape {ckpt['obs_shape']}, but its "
-                f"representation '{meta.get('name')}' now gives {list(representation.shape)}; train it again."
-            )
+            _refuse_mismatch(path, ckpt["representation"], expected, check_compatible)
         policy = make_policy(ckpt["obs_shape"], ckpt["model"]["hidden"])
         policy.load_state_dict(ckpt["policy"])
         name = ckpt["model"]["name"]
@@ -135,6 +127,26 @@ class LearnedAgent:
         seen = np.all(np.abs(self.loop_window - pos[:, None, :]) < 1e-6, axis=2).sum(axis=1)
         self.loop_window = np.concatenate([self.loop_window[:, 1:], pos[:, None, :]], axis=1)
         return seen >= LOOP_REVISITS
+
+
+def checkpoint_representation(path: str | Path, params: EnvParams):
+    """The representation a checkpoint was trained on, rebuilt for ``params`` (the gym env's features)."""
+    return _representation_of(load_checkpoint(path), path, params)
+
+
+def _representation_of(ckpt: dict, path: str | Path, params: EnvParams):
+    from guidepipe.representations import from_meta
+
+    meta = ckpt.get("representation") or {}
+    if not meta:
+        raise GuidepipeError(f"checkpoint {path} has no representation metadata; train it again.")
+    representation = from_meta(meta, params)
+    if list(representation.shape) != list(ckpt["obs_shape"]):
+        raise GuidepipeError(
+            f"checkpoint {path} was trained on observations of shape {ckpt['obs_shape']}, but its "
+            f"representation '{meta.get('name')}' now gives {list(representation.shape)}; train it again."
+        )
+    return representation
 
 
 def sharpen(probs: np.ndarray, temperature: float) -> np.ndarray:

@@ -326,9 +326,10 @@ def check_labels(g: pd.DataFrame, path: Path) -> None:
 
 def check_positions(g: pd.DataFrame, path: Path, params: EnvParams) -> None:
     """Players may leave the map a little (the recordings had no wall check): the human by a step as it
-    collides with the border, the guide by a (stretched) leash beyond it; a position farther off means
-    the game was recorded on a larger map. The recordings' leash stretches to 52.2 (of 50), so the bound
-    is 1.2 leash lengths (60): a guide 50 beyond a human 2 off the map is a real game (game 56)."""
+    collides with the border, the guide by up to a (stretched) leash beyond it; a position farther off
+    means the game was recorded on a larger map. The 80 recordings here reach 32 off (the guide) with
+    the leash stretched to 52.8 (of 50), so the bound is 1.2 leash lengths (60): a guide a stretched
+    leash beyond a human that stepped off the map is a game such a recording can hold."""
     slack = OFF_MAP_LEASHES * params.leash
     for col, size in (
         ("P1_X", params.width),

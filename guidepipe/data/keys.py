@@ -1,9 +1,10 @@
 """Where stage outputs live and how they are addressed: config sections, hashes, the command that makes them.
 
 ``data/raw/<collect.name>/`` holds one raw dataset per name; its manifest records the hash of the
-config sections that made it (collect, collect_env, human). ``data/processed/<collect.name>-
-<repr.name>-<hash>/`` is addressed by the hash of the collect, collect_env, human, repr and
-preprocess sections, so any stage can find a processed dataset from its config alone.
+config sections that made it (collect, collect_env, human; for scripted games also the simulator's
+version, ``stages.collect.raw_config``). ``data/processed/<collect.name>-<repr.name>-<hash>/`` is
+addressed by the hash of the collect, collect_env, human, repr and preprocess sections and the
+features' schema version, so any stage can find a processed dataset from its config alone.
 """
 
 from __future__ import annotations

@@ -116,17 +116,17 @@ def step_with_human(
     # 2. Human walked away: drag the robot onto the leash disc, or hold the human back. A robot left on
     # the disc by a drag sits at leash +- rounding: within LEASH_TOL the leash is taut, not walked past
     # (else a human that stays would "drag" it by 1e-14 and its own move would be lost). A human that
-    # collided drags it too (the leash holds on the last step as on every other); it is never held back.
+    # collided drags it too, or is held back where the drag is blocked (its collision still ends the
+    # game): the leash holds on the last step as on every other.
     rel = state.robot - human_try
     dist = np.sqrt(_dot(rel, rel))
     over = active & (dist > leash + LEASH_TOL)
     drag_to = human_try + rel * (leash / np.maximum(dist, geometry.EPS))[:, None]
-    blocked_drag = over.copy()
+    held = over.copy()
     rows = np.flatnonzero(over)  # few games per step: test only those
     if rows.size:
-        blocked_drag[rows] = _blocked(params, drag_to[rows], rects.take(rows))
-    held = blocked_drag & ~human_collision
-    dragged = over & ~blocked_drag
+        held[rows] = _blocked(params, drag_to[rows], rects.take(rows))
+    dragged = over & ~held
     # Finished games are frozen: their human does not move either.
     human_new = np.where((held | state.done)[:, None], state.human, human_try)
 

@@ -65,7 +65,7 @@ def _representation(
     """The features: ``name`` with the default ``repr`` options, ``options`` over them and ``history``;
     or, with ``checkpoint``, the representation that checkpoint was trained on."""
     from guidepipe.errors import ConfigError
-    from guidepipe.representations import build, from_meta
+    from guidepipe.representations import build
     from guidepipe.representations.base import Options
 
     if checkpoint is not None:
@@ -74,10 +74,10 @@ def _representation(
                 "GuideLeashEnv: checkpoint= brings the representation it was trained on; drop repr=, "
                 "history= and repr_options=."
             )
-        from guidepipe.algos.checkpoint import load_checkpoint  # torch: only when a checkpoint is named
+        from guidepipe.agents.learned import checkpoint_representation  # torch: only for a checkpoint
 
-        return from_meta(load_checkpoint(checkpoint).get("representation") or {}, params)
-    known = {f.name for f in fields(Options)}
+        return checkpoint_representation(checkpoint, params)
+    known = {f.name for f in fields(Options)} - {"history"}  # history= is its own argument
     unknown = sorted(set(options or {}) - known)
     if unknown:
         raise ConfigError(
@@ -215,6 +215,11 @@ class GuideLeashVectorEnv(gymnasium.vector.VectorEnv):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """New games for every env (``seed`` seeds the maps and the human's noise of all of them)."""
+        if options:
+            raise ValueError(
+                f"GuideLeashVectorEnv.reset takes no options ({sorted(options)}); to play given maps, use "
+                "GuideLeashEnv's reset(options={'map': ...}) one game at a time."
+            )
         super().reset(seed=seed)
         self.state = _draw_maps(self.single.params, self.single.n_obstacles, self.np_random, self.num_envs)
         self.single.past.reset(self.state)
@@ -269,20 +274,7 @@ class GuideLeashVectorEnv(gymnasium.vector.VectorEnv):
 
 
 def _replace_rows(state: State, rows: np.ndarray, fresh: State) -> State:
-    """``state`` with games ``rows`` replaced by ``fresh`` (obstacle slots padded to the wider)."""
-    k = max(state.obstacles.shape[1], fresh.obstacles.shape[1])
-
-    def widen(s: State) -> State:
-        pad = k - s.obstacles.shape[1]
-        if not pad:
-            return s
-        return replace(
-            s,
-            obstacles=np.pad(s.obstacles, ((0, 0), (0, pad), (0, 0))),
-            obstacle_mask=np.pad(s.obstacle_mask, ((0, 0), (0, pad))),
-        )
-
-    state, fresh = widen(state), widen(fresh)
+    """``state`` with games ``rows`` replaced by ``fresh`` (the same obstacle slots: one n_obstacles)."""
     out = {}
     for f in fields(State):
         values = getattr(state, f.name).copy()

@@ -87,7 +87,9 @@ def summary_rows(rows: list[dict], outcomes: dict[tuple[str, str], np.ndarray]) 
             "suite": suite,
             "n_obstacles": members[0].get("n_obstacles"),
             "games": games,
-            "successes": int(success.sum()),  # over all the seeds' games (games x n_seeds)
+            # ``games`` and the rates are per seed; these two count every seed's games
+            "successes_all_seeds": int(success.sum()),
+            "games_all_seeds": int(success.size),
             "n_seeds": len(members),
             "train_seeds": ",".join(str(s) for s in seeds if s is not None),
             "seed_success_rates": ",".join(f"{r['success_rate']:.4f}" for r in members),

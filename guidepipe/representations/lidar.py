@@ -19,8 +19,8 @@ the rectangles; the map border is a wall. A ray that starts inside the goal disc
 disc passes through it (no hit): standing in the goal region or on the human's spot (as at reset)
 must not blind the robot to everything else, which is what reading 0 on every ray would do (the
 goal offset still says where the goal is). A ray starting inside an obstacle reads obstacle 0 (not
-reachable in a game). A robot off the map (the recorded guides leave it by up to 46 units: 7.5% of
-the recordings' rows; never in the simulator) casts its rays from the nearest point of the map, as
+reachable in a game). A robot off the map (the recorded guides leave it by up to 32 units: 7.5% of
+the recordings' kept rows; never in the simulator) casts its rays from the nearest point of the map, as
 if it stood on the border: from outside, the wall would hide the human and everything else, and
 those rows would teach the policy nothing. The goal offset uses the robot's own position.
 
@@ -40,6 +40,7 @@ from guidepipe.representations.base import Representation
 
 INF = np.float32(np.inf)
 CHUNK = 1024  # states per pass: big enough to amortise numpy calls, small enough to stay in cache
+BORDER_INSET = 1e-6  # a robot off the map casts from this far inside its border
 
 
 class Lidar(Representation):
@@ -86,13 +87,17 @@ class Lidar(Representation):
         out = np.empty((batch, 3 * n + 2), dtype=np.float32)
         for s in range(0, batch, CHUNK):
             e = min(s + CHUNK, batch)
-            origin = np.clip(
-                robot[s:e], 0.0, (self.geometry.width, self.geometry.height)
-            )  # off the map: its border
-            rays = self._cast(origin, human[s:e], goal[s:e], rects[s:e], mask[s:e])
+            rays = self._cast(self._origin(robot[s:e]), human[s:e], goal[s:e], rects[s:e], mask[s:e])
             out[s:e, : 3 * n] = rays.reshape(e - s, 3 * n)
         out[:, 3 * n :] = (goal - robot) / (self.geometry.width, self.geometry.height)
         return out
+
+    def _origin(self, robot: np.ndarray) -> np.ndarray:
+        """Where the rays start: the robot, or for a robot off the map the nearest point just inside it
+        (1e-6 in, so the two rays along the border read alike and the mirrors stay exact)."""
+        size = np.array([self.geometry.width, self.geometry.height])
+        off = ((robot < 0) | (robot > size)).any(axis=1, keepdims=True)
+        return np.where(off, np.clip(robot, BORDER_INSET, size - BORDER_INSET), robot)
 
     def _cast(self, origin, human, goal, rects, mask) -> np.ndarray:
         """(c,3,n_rays) normalised channel distances for one chunk of states."""

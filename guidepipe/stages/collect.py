@@ -6,11 +6,12 @@ pauses the human is forced to STAY too (its follow memory is frozen for that fra
 guide's draws and the human's noise all come from ``collect.seed``: the same seed gives
 byte-identical files. ``collect.source=import`` reads ``collect.path`` (guidepipe.data.importer).
 
-Reuse: the manifest records a hash of the config sections that made the data (and, for imports,
-of the input files). If ``data/raw/<name>/`` exists with the same hash the stage does nothing; with
-a different hash it stops with an error listing the differences, rather than overwrite data that
-other processed datasets were built from or silently reuse stale data. Pick another
-``collect.name`` or delete the folder.
+Reuse: the manifest records a hash of the config sections that made the data (for scripted games
+with the simulator's version; for imports also of the input files). If ``data/raw/<name>/`` exists
+with the same hash the stage does nothing; scripted data of the same settings played by an older
+simulator is collected again with a note; any other difference stops with an error listing it,
+rather than overwrite data that other processed datasets were built from or silently reuse stale
+data. Pick another ``collect.name`` or delete the folder.
 """
 
 from __future__ import annotations
@@ -135,6 +136,15 @@ def raw_config(cfg: DictConfig) -> dict:
     return config
 
 
+def older_simulator(made: dict, wanted: dict) -> bool:
+    """Whether raw data of config ``made`` is ``wanted``'s settings played by an older simulator (data
+    without the key predates it: version 1). A newer one's data is not ours to overwrite."""
+    if "simulator" not in wanted:  # an import
+        return False
+    same_settings = {**made, "simulator": None} == {**wanted, "simulator": None}
+    return same_settings and made.get("simulator", 1) < wanted["simulator"]
+
+
 def fingerprint(cfg: DictConfig) -> dict:
     """What the raw data depends on: ``raw_config``, plus the input files' hash for an import."""
     config = raw_config(cfg)
@@ -156,10 +166,7 @@ def existing(cfg: DictConfig, target, fp: dict) -> dict | None:
     if same:
         return manifest
     old = manifest.get("config", {})
-    if (
-        fp["config"].get("simulator") != old.get("simulator")
-        and {**old, "simulator": None} == {**fp["config"], "simulator": None}
-    ):  # the same settings played by older rules: derived data, made again (as train does with old checkpoints)
+    if older_simulator(old, fp["config"]):  # derived data, made again (as train does with old checkpoints)
         print(
             f"note: {target} was played by an older simulator (version {old.get('simulator', 1)}); collecting it again."
         )

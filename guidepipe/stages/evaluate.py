@@ -16,6 +16,7 @@ from guidepipe.data.atomic import atomic_dir
 from guidepipe.data.keys import digest
 from guidepipe.env.human import COLLISION_CAUSES
 from guidepipe.env.maps import NoSolvableMapError
+from guidepipe.env.params import SIMULATOR_VERSION
 from guidepipe.evaluation.agents import build_agents, checkpoint_for
 from guidepipe.evaluation.metrics import PAIRED_COLUMNS, format_rate, is_missing, loop_flags, summarize
 from guidepipe.evaluation.rollout import make_suite, play
@@ -52,7 +53,7 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
         )
         cached = _cached_rows(cache) if cfg.evaluate.reuse else None
         if cached is not None:
-            shutil.copytree(cache, out, dirs_exist_ok=True)
+            _copy_results(cache, out)
             print(
                 f"evaluate: reusing {cache} (same agents, checkpoints, env and suites; evaluate.reuse=false replays)"
             )
@@ -258,8 +259,10 @@ def _cache_dir(cfg: DictConfig, agents: dict) -> Path:
         # results 2: rows with lookahead carry diff_vs_plain; 3: and lookahead_searched/replaced_rate
         sections["agent"]["plan"] = OmegaConf.to_container(cfg.agent.plan) | {"results": 3}
     sections["results_version"] = RESULTS_VERSION  # results made before a new column are played again
+    sections["simulator"] = SIMULATOR_VERSION  # games played by older rules are played again
     if sections["evaluate"].get("train_seeds"):
-        sections["seed_stats"] = 2  # 2: interval floors as if the seeds' games were independent
+        # 2: interval floors as if the seeds' games were independent; 3: every column has its mean
+        sections["seed_stats"] = 3
     sections["checkpoints"] = {}
     for name in agents:
         base, seed = split_seed(name)
@@ -283,6 +286,17 @@ def _cached_rows(cache: Path) -> list[dict] | None:
         print(f"note: cached results {path} are unreadable ({type(err).__name__}); playing the games again.")
         return None
     return rows
+
+
+def _copy_results(cache: Path, out: Path) -> None:
+    """A cache entry into the run dir, results.json last (a run dir with results.json has everything)."""
+    shutil.copytree(
+        cache,
+        out,
+        dirs_exist_ok=True,
+        ignore=lambda folder, names: ["results.json"] if folder == str(cache) else [],
+    )
+    shutil.copy2(cache / "results.json", out / "results.json")
 
 
 def _store(out: Path, cache: Path) -> None:

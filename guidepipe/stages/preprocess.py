@@ -30,7 +30,7 @@ from guidepipe.data.transitions import build_transitions
 from guidepipe.errors import GuidepipeError
 from guidepipe.progress import bars_shown
 from guidepipe.representations.history import past_from_frames
-from guidepipe.stages.collect import raw_config, raw_sections
+from guidepipe.stages.collect import older_simulator, raw_config, raw_sections
 from guidepipe.tracking import Tracker, flatten
 
 SUMMARY = "remove idle frames, build world/egocentric/pixel/lidar features, split -> data/processed/"
@@ -43,6 +43,12 @@ def load_raw(cfg: DictConfig) -> RawDataset:
     raw = read_raw(keys.raw_dir(cfg), missing_hint=f"Make it with `{make}`.")
     config = raw_config(cfg)
     if raw.manifest.get("config_hash") != keys.digest(config):
+        if older_simulator(raw.manifest.get("config", {}), config):
+            raise GuidepipeError(
+                f"{raw.path} was played by an older simulator (version "
+                f"{raw.manifest.get('config', {}).get('simulator', 1)}); run `{make}` first: it collects "
+                "the same games again with this one."
+            )
         change = keys.describe_changes(raw.manifest.get("config", {}), config)
         raise GuidepipeError(
             f"{raw.path} was collected with a different config than this one ({change}). Use the config it "

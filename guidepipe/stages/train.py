@@ -2,7 +2,8 @@
 
 Checkpoints go to the run dir (Hydra's output dir) and, for reuse, to a config-addressed folder
 ``outputs/checkpoints/<agent>-<repr>-<hash>/`` (``afbc-w256-lidar-1a2b...``, ``bc-lidar-...``) where
-the hash covers the collect, collect_env, human, repr, preprocess, model and train sections. That
+the hash covers the collect, collect_env, human, repr, preprocess, model and train sections and the
+features' schema version (for scripted data also the simulator's version). That
 folder's ``last.pt`` is refreshed every epoch (``train.resume=true`` continues from it) and its
 ``best.pt`` is written only when training finishes, so a complete ``best.pt`` means "this model was
 trained on this data with this config": a second run skips training (``train.force=true`` retrains;
@@ -38,7 +39,9 @@ def checkpoint_key(cfg: DictConfig) -> str:
     parts = sections(cfg, TRAIN_SECTIONS)
     parts["train"] = {k: v for k, v in parts["train"].items() if k not in NOT_HASHED_TRAIN}
     # a model of data or features made by older code is not reused
-    parts["versions"] = {"simulator": SIMULATOR_VERSION, "features_schema": SCHEMA_VERSION}
+    parts["versions"] = {"features_schema": SCHEMA_VERSION}
+    if cfg.collect.source != "import":  # recorded games do not depend on the simulator's rules
+        parts["versions"]["simulator"] = SIMULATOR_VERSION
     if cfg.model.filter == "none":
         parts["model"] = {k: v for k, v in parts["model"].items() if k in BC_MODEL_KEYS}
         return f"bc-{cfg.repr.name}-{digest(parts)}"

@@ -316,7 +316,7 @@ def test_file_names_in_upper_case_pair_up_as_in_lower_case(recorded, tmp_path):
 
 
 def test_a_guide_a_leash_beyond_a_human_off_the_map_is_a_real_game(recorded, tmp_path):
-    # As in recorded game 56: the guide walks a leash past the bottom border, the human follows and
+    # The guide walks a leash past the bottom border (no wall check when recorded), the human follows and
     # collides with it (its centre at y 302), dragging the guide to y 352, more than a leash off the map.
     walk = [(3, None, 0, 4, None, 0)] * 25  # guide down to y 346, the human at 296
     follow = [(4, (0, 2), 0, 2, None, 0)] * 2 + [(4, (0, 2), 0, 2, None, 1)]  # human down, guide dragged

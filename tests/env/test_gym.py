@@ -168,6 +168,8 @@ def test_repr_options_reach_the_features_and_unknown_ones_are_refused():
     assert env.observation_space.contains(obs)
     with pytest.raises(ConfigError, match="n_ray"):
         GuideLeashEnv(repr="lidar", repr_options={"n_ray": 90})
+    with pytest.raises(ConfigError, match="history"):  # history= is the argument: not dropped silently
+        GuideLeashEnv(repr="lidar", repr_options={"history": 3})
 
 
 def test_checkpoint_gives_the_features_the_policy_was_trained_on(tmp_path):
@@ -186,9 +188,10 @@ def test_checkpoint_gives_the_features_the_policy_was_trained_on(tmp_path):
     env = gymnasium.make(ENV_ID, env="paper", checkpoint=str(tmp_path / "best.pt"))
     agent = LearnedAgent.from_checkpoint(tmp_path / "best.pt", env.unwrapped.params)
     obs, _ = env.reset(seed=0)
+    agent.reset(env.unwrapped.state)
     for _ in range(20):
         state = env.unwrapped.state
-        np.testing.assert_array_equal(obs, agent.representation(state)[0])
+        np.testing.assert_array_equal(obs, rep(state)[0])  # the features built on the training env
         obs, *_ = env.step(int(agent.act(state)[0]))
     assert env.unwrapped.representation.geometry.goal_radius == 12.5  # the training goal disc
     with pytest.raises(ConfigError, match="checkpoint="):
@@ -211,9 +214,11 @@ def test_make_vec_gives_the_batched_vector_env():
     assert len({tuple(goal) for goal in envs.state.goal}) == 6  # six different maps
     obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
     assert obs.shape == (6, 1082) and reward.shape == terminated.shape == truncated.shape == (6,)
-    assert info["t"].tolist() == [1] * 6 and info["_success"].all()
+    assert info["t"].tolist() == [1] * 6 and info["success"].dtype == bool and info["_success"].shape == (6,)
     with pytest.raises(ValueError, match="6 values"):
         envs.step(np.zeros(5, dtype=int))
+    with pytest.raises(ValueError, match="no options"):
+        envs.reset(options={"map": None})
 
 
 def test_one_game_of_the_vector_env_is_the_single_env():
@@ -232,6 +237,19 @@ def test_one_game_of_the_vector_env_is_the_single_env():
         assert (vreward[0], vterminated[0], vtruncated[0]) == (reward, terminated, truncated)
         if terminated or truncated:
             break
+
+
+def test_only_the_games_that_ended_restart():
+    envs = _vector(3, max_steps=50, repr="world")
+    envs.reset(seed=4)
+    envs.step([4, 4, 4])
+    envs.state = replace(envs.state, t=np.array([49, 1, 1]))  # game 0 reaches the step limit next
+    goals = envs.state.goal.copy()
+    _, _, _, truncated, _ = envs.step([4, 4, 4])
+    assert truncated.tolist() == [True, False, False]
+    _, reward, _, _, info = envs.step([4, 4, 4])
+    assert info["t"].tolist() == [0, 3, 3] and reward[0] == 0 and (reward[1:] < 0).all()
+    assert not np.allclose(envs.state.goal[0], goals[0]) and np.array_equal(envs.state.goal[1:], goals[1:])
 
 
 def test_the_vector_env_resets_an_ended_game_on_its_next_step():

@@ -208,6 +208,13 @@ def test_a_human_walking_into_an_obstacle_on_a_taut_leash_still_drags_the_robot(
     state, _, term, _, info = play(game((150, 100), (100, 100), [(90, 90, 7, 20)]), STAY, LEFT)
     assert term and info["human_collision"] and info["dragged"] and not info["human_held"]
     assert_at(state, robot=(148, 100), human=(98, 100))
+    # Where that drag is blocked too, the leash holds the human back; its collision still ends the game.
+    boxes = [(90, 90, 7, 20), (138, 102, 5.5, 8)]  # the second touches the drag target (148, 100)
+    start = game((150, 100), (100, 100), boxes)
+    assert not core.blocked(P, start.robot, start).any()  # the robot itself stands free
+    state, _, term, _, info = play(start, STAY, LEFT)
+    assert term and info["human_collision"] and info["human_held"] and not info["dragged"]
+    assert_at(state, robot=(150, 100), human=(100, 100))
 
 
 @pytest.mark.parametrize(

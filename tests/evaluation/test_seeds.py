@@ -108,7 +108,7 @@ def test_summary_rows_average_each_agent_over_its_seeds():
         and afbc["diff_vs_bc_ci_low"] < 0.1 < afbc["diff_vs_bc_ci_high"]
     )
     assert bc["diff_vs_baseline"] == pytest.approx(0.2) and "diff_vs_bc" not in bc
-    assert bc["games"] == 10 and bc["successes"] == 14  # 6 + 8 of the two seeds' 10 games
+    assert bc["games"] == 10 and (bc["successes_all_seeds"], bc["games_all_seeds"]) == (14, 20)  # 6 + 8
     assert bc["collision_follow_run_rate"] == pytest.approx(0.04) and bc["collision_pull_rate"] == 0.01
     assert bc["mean_return"] == pytest.approx(0.2)  # every column of a results row has its mean
 

@@ -184,8 +184,10 @@ def test_a_robot_off_the_map_sees_from_the_nearest_border_point():
     rep = lidar()
     human, goal, rects = (20.0, 150.0), (300.0, 200.0), [(60.0, 100.0, 20.0, 20.0)]
     off = rep(one_state(robot=(-23.0, 150.0), human=human, goal=goal, rects=rects))
-    border = rep(one_state(robot=(0.0, 150.0), human=human, goal=goal, rects=rects))
+    border = rep(one_state(robot=(1e-6, 150.0), human=human, goal=goal, rects=rects))
     np.testing.assert_array_equal(off[:, : 3 * N], border[:, : 3 * N])
+    up, down = channels(rep, one_state(robot=(-23.0, 150.0)))[0][2, [3 * N // 4, N // 4]]
+    assert up == down == pytest.approx(R)  # the two rays along the border alike (walls beyond range)
     rays, _ = channels(rep, one_state(robot=(-23.0, 150.0), human=human, goal=goal, rects=rects))
     assert rays[1, RIGHT_RAY] == pytest.approx(20.0 - PARAMS.radius, abs=1e-3)  # the human, seen
     np.testing.assert_allclose(off[0, 3 * N :], (np.array(goal) - (-23.0, 150.0)) / (400, 300), rtol=1e-6)
