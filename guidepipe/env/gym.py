@@ -28,7 +28,7 @@ import numpy as np
 from gymnasium import spaces
 
 from guidepipe.env import core
-from guidepipe.env.params import N_ACTIONS, EnvParams, HumanParams, RewardWeights, State
+from guidepipe.env.params import N_ACTIONS, STAY, EnvParams, HumanParams, RewardWeights, State
 
 ENV_ID = "guidepipe/GuideLeash-v0"
 # Mirrors conf/env/*.yaml (tests/env/test_gym.py checks they agree).
@@ -266,7 +266,7 @@ class GuideLeashVectorEnv(gymnasium.vector.VectorEnv):
             key: np.asarray(info[key], dtype=bool) if key in info else np.zeros(n, bool) for key in INFO_KEYS
         }
         out["is_success"] = out["success"]
-        out["human_action"] = np.asarray(info.get("human_action", np.full(n, 4)), dtype=np.int64)
+        out["human_action"] = np.asarray(info.get("human_action", np.full(n, STAY)), dtype=np.int64)
         out["t"] = self.state.t.copy()
         for key in list(out):
             out[f"_{key}"] = np.ones(n, dtype=bool)

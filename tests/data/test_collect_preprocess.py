@@ -79,6 +79,8 @@ def test_rerun_reuses_and_a_changed_config_is_refused(compose_cfg, tmp_path):
 def test_scripted_data_of_an_older_simulator_is_collected_again(compose_cfg, tmp_path, monkeypatch, capsys):
     collect.run(compose_cfg(*SMALL), NullTracker())
     monkeypatch.setattr(collect, "SIMULATOR_VERSION", collect.SIMULATOR_VERSION + 1)  # the rules changed
+    with pytest.raises(GuidepipeError, match=r"older simulator .*run `guidepipe collect"):
+        preprocess.run(compose_cfg(*SMALL, stage="preprocess"), NullTracker())
     again = collect.run(compose_cfg(*SMALL), NullTracker())
     assert not again["reused"] and "older simulator" in capsys.readouterr().out
     manifest = read_raw(tmp_path / "data/raw/scripted").manifest
@@ -86,6 +88,9 @@ def test_scripted_data_of_an_older_simulator_is_collected_again(compose_cfg, tmp
     assert collect.run(compose_cfg(*SMALL), NullTracker())["reused"]  # and then reused
     with pytest.raises(GuidepipeError, match="collect.games: 4 -> 5"):  # other settings: still refused
         collect.run(compose_cfg(*SMALL, "collect.games=5"), NullTracker())
+    monkeypatch.undo()  # an older guidepipe meets the newer simulator's data: left alone, refused
+    with pytest.raises(GuidepipeError, match=r"simulator: \d+ -> \d+"):
+        collect.run(compose_cfg(*SMALL), NullTracker())
 
 
 def test_missing_raw_names_the_collect_command(compose_cfg, tmp_path):
