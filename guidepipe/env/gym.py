@@ -177,8 +177,12 @@ class GuideLeashEnv(gymnasium.Env):
         return render(self.params, self.state, index=0)
 
     def _obs(self) -> np.ndarray:
-        past = self.past.get(self.state) if self.past.history else None
-        return np.asarray(self.representation(self.state, past)[0], dtype=self.observation_space.dtype)
+        return self.features(self.state)[0]
+
+    def features(self, state: State) -> np.ndarray:
+        """The observations of every game of ``state`` (with the motion history this env keeps)."""
+        past = self.past.get(state) if self.past.history else None
+        return np.asarray(self.representation(state, past), dtype=self.observation_space.dtype)
 
     def _info(self, info: dict) -> dict:
         out = {key: bool(info[key][0]) if key in info else False for key in INFO_KEYS}
@@ -255,10 +259,7 @@ class GuideLeashVectorEnv(gymnasium.vector.VectorEnv):
         return tuple(render(self.single.params, self.state, index=i) for i in range(self.num_envs))
 
     def _obs(self) -> np.ndarray:
-        past = self.single.past.get(self.state) if self.single.past.history else None
-        return np.asarray(
-            self.single.representation(self.state, past), dtype=self.single_observation_space.dtype
-        )
+        return self.single.features(self.state)
 
     def _info(self, info: dict) -> dict:
         n = self.num_envs

@@ -41,15 +41,14 @@ def load_raw(cfg: DictConfig) -> RawDataset:
     """The raw dataset this config names, checked to come from this config's collect sections."""
     make = keys.command("collect", cfg, raw_sections(cfg))
     raw = read_raw(keys.raw_dir(cfg), missing_hint=f"Make it with `{make}`.")
-    config = raw_config(cfg)
+    config, made = raw_config(cfg), raw.manifest.get("config", {})
     if raw.manifest.get("config_hash") != keys.digest(config):
-        if older_simulator(raw.manifest.get("config", {}), config):
+        if older_simulator(made, config):
             raise GuidepipeError(
-                f"{raw.path} was played by an older simulator (version "
-                f"{raw.manifest.get('config', {}).get('simulator', 1)}); run `{make}` first: it collects "
-                "the same games again with this one."
+                f"{raw.path} was played by an older simulator (version {made.get('simulator', 1)}); run "
+                f"`{make}` first: it collects the same games again with this one."
             )
-        change = keys.describe_changes(raw.manifest.get("config", {}), config)
+        change = keys.describe_changes(made, config)
         raise GuidepipeError(
             f"{raw.path} was collected with a different config than this one ({change}). Use the config it "
             f"was made with, or collect this one under its own name: `{make} collect.name=<new name>` and pass the "

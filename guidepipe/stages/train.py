@@ -33,15 +33,15 @@ BC_MODEL_KEYS = ("name", "hidden", "filter")  # BC has no critic: its width and 
 def checkpoint_key(cfg: DictConfig) -> str:
     """``afbc-w256-lidar-<hash>`` or ``bc-lidar-<hash>`` for this config."""
     from guidepipe.data.keys import digest, sections
-    from guidepipe.env.params import SIMULATOR_VERSION
     from guidepipe.representations.base import SCHEMA_VERSION
+    from guidepipe.stages.collect import raw_config
 
     parts = sections(cfg, TRAIN_SECTIONS)
     parts["train"] = {k: v for k, v in parts["train"].items() if k not in NOT_HASHED_TRAIN}
-    # a model of data or features made by older code is not reused
+    # a model of data or features made by older code is not reused; the simulator's version where the
+    # raw data has one (scripted games, not recordings)
     parts["versions"] = {"features_schema": SCHEMA_VERSION}
-    if cfg.collect.source != "import":  # recorded games do not depend on the simulator's rules
-        parts["versions"]["simulator"] = SIMULATOR_VERSION
+    parts["versions"].update({k: v for k, v in raw_config(cfg).items() if k == "simulator"})
     if cfg.model.filter == "none":
         parts["model"] = {k: v for k, v in parts["model"].items() if k in BC_MODEL_KEYS}
         return f"bc-{cfg.repr.name}-{digest(parts)}"
