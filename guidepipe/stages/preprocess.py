@@ -119,9 +119,27 @@ def check_options(cfg: DictConfig) -> None:
         raise GuidepipeError(f"preprocess.val_fraction={p.val_fraction} must be in [0, 1) (e.g. 0.2).")
 
 
+def check_obstacle_slots(rep, raw: RawDataset) -> None:
+    """World and egocentric features hold ``repr.max_obstacles`` obstacles; name the maps with more."""
+    if "max_obstacles" not in rep.uses:
+        return
+    slots = int(rep.options.max_obstacles)
+    counts = raw.maps["n_obstacles"].to_numpy()
+    over = raw.maps.loc[counts > slots, "episode"].to_numpy()
+    if len(over):
+        shown = ", ".join(str(int(e)) for e in over[:10]) + (f" and {len(over) - 10} more" if len(over) > 10 else "")
+        raise GuidepipeError(
+            f"{raw.path}: {len(over)} of {len(counts)} maps hold more obstacles than repr.max_obstacles={slots} "
+            f"(up to {int(counts.max())}; episode(s) {shown}), and {rep.name} features have a slot per obstacle, "
+            f"so one would be hidden from the agent. Set repr.max_obstacles={int(counts.max())} (or more) and run "
+            "guidepipe preprocess again."
+        )
+
+
 def build(cfg: DictConfig, raw: RawDataset, target, console: Console) -> dict:
     params = env_params(cfg.collect_env, cfg.human)
     rep = representations.build(cfg.repr, params)
+    check_obstacle_slots(rep, raw)
     frames = raw.frames.sort_values(["episode", "t"], kind="stable").reset_index(drop=True)
     frames["_row"] = np.arange(len(frames))
     # before removal (the episodes' terminal frames would survive it); also catches zero frames

@@ -218,3 +218,18 @@ def test_a_dataset_whose_frames_are_all_idle_is_refused(compose_cfg, tmp_path):
     with pytest.raises(GuidepipeError, match="both players STAY in all .* frames"):
         preprocess.run(compose_cfg(*named, "repr=world", stage="preprocess"), NullTracker())
     assert not list((tmp_path / "data" / "processed").glob("idle-*"))
+
+
+@pytest.mark.parametrize("name", ["world", "egocentric"])
+def test_maps_with_more_obstacles_than_slots_are_named_before_features_are_written(pre_cfg, name):
+    """The error used to come from deep in the feature code, without saying which maps were too full."""
+    cfg = pre_cfg(f"repr={name}", "repr.max_obstacles=3")
+    raw = read_raw(keys.raw_dir(cfg))
+    too_full = raw.maps.loc[raw.maps["n_obstacles"] > 3, "episode"].tolist()
+    assert too_full  # the default collection maps hold 6 obstacles
+    with pytest.raises(GuidepipeError, match=r"repr.max_obstacles=3") as err:
+        preprocess.run(cfg, NullTracker())
+    message = str(err.value)
+    assert f"episode(s) {', '.join(map(str, too_full[:10]))}" in message
+    assert f"repr.max_obstacles={int(raw.maps['n_obstacles'].max())}" in message
+    assert not list(keys.processed_dir(cfg).parent.glob(f"{cfg.collect.name}-{name}-*"))
