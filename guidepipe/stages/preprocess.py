@@ -127,7 +127,9 @@ def check_obstacle_slots(rep, raw: RawDataset) -> None:
     counts = raw.maps["n_obstacles"].to_numpy()
     over = raw.maps.loc[counts > slots, "episode"].to_numpy()
     if len(over):
-        shown = ", ".join(str(int(e)) for e in over[:10]) + (f" and {len(over) - 10} more" if len(over) > 10 else "")
+        shown = ", ".join(str(int(e)) for e in over[:10]) + (
+            f" and {len(over) - 10} more" if len(over) > 10 else ""
+        )
         raise GuidepipeError(
             f"{raw.path}: {len(over)} of {len(counts)} maps hold more obstacles than repr.max_obstacles={slots} "
             f"(up to {int(counts.max())}; episode(s) {shown}), and {rep.name} features have a slot per obstacle, "
