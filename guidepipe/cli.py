@@ -77,6 +77,18 @@ def _config_message(stage: str, err: Exception, overrides: list[str]) -> str:
     missing = _missing_launcher(stage, detail)
     if missing:
         return missing
+    unparsed = _unparsable(overrides)
+    if unparsed:  # a value with Hydra syntax in it (a comma, brackets, a colon...): not a key problem
+        key, _, value = unparsed.partition("=")
+        detail = detail.split(" See https")[0]  # Hydra repeats its reason after the link
+        return (
+            f"guidepipe {stage}: the configuration was refused before any work: Hydra could not read the "
+            f"override {unparsed} ({detail}). Hydra reads , ( ) [ ] {{ }} : = and quotes in a value as its own "
+            f"syntax (a comma makes a sweep); quote the value inside the override, e.g. \"{key}='{value}'\" "
+            "from a shell, or use a value (a folder name) without those characters."
+        )
+    if "Ambiguous value for argument" in detail:  # Hydra's own message already names the three fixes
+        return f"guidepipe {stage}: the configuration was refused before any work: {detail}"
     unknown = re.search(r"Key '[^']+' not in '[^']+' full_key: (\S+)", detail)
     key = unknown.group(1).rstrip(".") if unknown else None  # a top-level key ends the sentence
     near = _nearest_key(stage, key, overrides) if key else None
@@ -90,6 +102,19 @@ def _config_message(stage: str, err: Exception, overrides: list[str]) -> str:
 
 # Launcher plugins that are optional installs: Hydra's config name prefix -> module, pip extra.
 LAUNCHER_PLUGINS = {"submitit_": ("hydra_plugins.hydra_submitit_launcher", "slurm")}
+
+
+def _unparsable(overrides: list[str]) -> str | None:
+    """The first override Hydra's grammar cannot read, if any."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    parser = OverridesParser.create()
+    for item in overrides:
+        try:
+            parser.parse_overrides([item])
+        except Exception:  # OverrideParseException, or a HydraException from a function call in the value
+            return item
+    return None
 
 
 def _missing_launcher(stage: str, detail: str) -> str | None:

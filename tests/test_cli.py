@@ -56,6 +56,32 @@ def test_bad_overrides_exit_2_naming_the_key(override, named, tmp_path):
     assert not (tmp_path / "outputs").exists()  # refused before any work
 
 
+@pytest.mark.parametrize(
+    ("override", "quoted"),
+    [
+        ("collect.path=/data/games, take 2 (copy)", "\"collect.path='/data/games, take 2 (copy)'\""),
+        ("collect.name=[a", "\"collect.name='[a'\""),
+    ],
+)
+def test_a_value_hydra_cannot_read_gets_the_quoted_override(override, quoted, tmp_path):
+    """Hydra reads commas and brackets in a value as syntax; "check the spelling of the key" sent
+    users after a typo in a correct key."""
+    result = guidepipe("collect", "collect=import", override, f"paths.root={tmp_path}")
+    assert result.returncode == 2
+    assert quoted in result.stderr and "spelling" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "data").exists()
+
+
+def test_the_quoted_value_is_read_as_one_string(tmp_path):
+    from guidepipe.cli import compose
+
+    cfg = compose(
+        "collect", ["collect=import", "collect.path='/data/games, take 2 (copy)'", f"paths.root={tmp_path}"]
+    )
+    assert cfg.collect.path == "/data/games, take 2 (copy)"
+
+
 def test_bad_sweep_value_is_refused_before_the_sweep():
     result = guidepipe("train", "-m", "model.critic_width=128,abc")
     assert result.returncode == 2 and "model.critic_width" in result.stderr
