@@ -1,7 +1,8 @@
 # guidepipe's root config. Every group below is validated against guidepipe/config.py.
 defaults:
-  # the typed schema, registered by guidepipe.config.register_configs() (Hydra cannot load it
-  # otherwise); from Python, guidepipe.cli.compose("train", ["model=bc"]) registers, composes, validates
+  # the typed schema, registered by guidepipe.config.register_configs(), which the Hydra plugin in
+  # hydra_plugins/guidepipe_schema calls when Hydra starts; guidepipe.cli.compose("train", ["model=bc"])
+  # also checks ranges
   - guidepipe_schema
   - env: paper
   - env@collect_env: recordings  # scripted games on the recordings' maps (DESIGN.md; README)

@@ -83,3 +83,31 @@ def test_the_top_level_seed_seeds_collect_preprocess_and_train():
     assert compose_stage("all", ["seed=5", "collect.seed=7"]).collect.seed == 7
     default = compose_stage("all", [])
     assert (default.collect.seed, default.preprocess.seed, default.train.seed) == (0, 0, 0)
+
+
+def test_hydra_alone_composes_the_configs_without_importing_guidepipe(tmp_path):
+    """Another client of conf/ (a notebook, its own Hydra app) uses Hydra's API and never calls
+    register_configs(); the hydra_plugins module registers the schema and resolvers when Hydra starts."""
+    import subprocess
+    import sys
+
+    script = f"""
+import sys
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+with initialize_config_dir(config_dir={str(CONF)!r}, version_base="1.3"):
+    cfg = compose("config", overrides=["stage=train", "model=afbc", "paths.root={tmp_path}"], return_hydra_config=True)
+assert OmegaConf.get_type(cfg.model).__name__ == "ModelConfig", OmegaConf.get_type(cfg.model)
+assert cfg.hydra.run.dir.startswith({str(tmp_path / "outputs" / "runs" / "train")!r}), cfg.hydra.run.dir
+try:
+    with initialize_config_dir(config_dir={str(CONF)!r}, version_base="1.3"):
+        compose("config", overrides=["stage=train", "model.critic_width=wide"])
+except Exception as err:
+    print("refused:", type(err).__name__)
+print(cfg.model.critic_width, "guidepipe.cli" in sys.modules)
+"""
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.split("\n")
+    assert "refused: ConfigCompositionException" in lines  # typed: a width must be an int
+    assert "256 False" in lines
