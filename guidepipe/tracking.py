@@ -150,7 +150,12 @@ class MlflowTracker:
         self.mlflow.log_metrics({k: float(v) for k, v in metrics.items()}, step=step)
 
     def log_artifact(self, path: str | Path, artifact_path: str | None = None) -> None:
-        self.mlflow.log_artifact(str(path), artifact_path=artifact_path)
+        """A file, or a folder's contents, under ``artifact_path`` (mlflow.log_artifact would nest a
+        folder in its own name: gifs/gifs/...)."""
+        if Path(path).is_dir():
+            self.mlflow.log_artifacts(str(path), artifact_path=artifact_path)
+        else:
+            self.mlflow.log_artifact(str(path), artifact_path=artifact_path)
 
     def log_table(self, table: Any, artifact_file: str) -> None:
         self.mlflow.log_table(data=table, artifact_file=artifact_file)

@@ -164,3 +164,37 @@ def test_slurm_launcher_config_extends_submitit():
     )
     launcher = _hydra_launcher("slurm")
     assert launcher._target_.endswith("SlurmLauncher") and launcher.cpus_per_task == 2
+
+
+def test_evaluate_and_report_runs_say_what_they_played_and_came_from(tmp_path):
+    """An evaluate run used to carry five params (two evaluations at other temperatures looked alike),
+    its metrics no interval of a paired difference, and folders were logged inside their own name
+    (gifs/gifs/...); a baseline-only evaluation over training seeds gave the report an empty table."""
+    from guidepipe.cli import compose
+    from guidepipe.stages import evaluate, report
+
+    overrides = ["agent.agents=[baseline,oracle]", "evaluate.suites=[0]", "evaluate.games=6", "evaluate.gifs=1",
+                 "evaluate.train_seeds=[0,1]", "agent.temperature=0.7", f"paths.root={tmp_path}"]  # fmt: skip
+    cfg = compose("evaluate", overrides)
+    tracker = make_tracker(cfg)
+    evaluate.run(cfg, tracker, out_dir=tmp_path / "eval")
+    report.run(compose("report", [f"paths.root={tmp_path}"]), tracker)
+    client = _client(tracker.uri)
+    runs = {
+        r.data.tags["stage"]: r
+        for r in client.search_runs([client.get_experiment_by_name(cfg.tracking.experiment).experiment_id])
+    }
+    played = runs["evaluate"].data
+    assert played.params["agent.temperature"] == "0.7" and played.params["env.goal_radius"] == str(
+        cfg.env.goal_radius
+    )
+    assert played.params["train_seeds"] == "-"  # no learned agent played, so no training seed did
+    for key in ("diff_vs_baseline", "diff_ci_low", "diff_ci_high", "timeout_rate", "stall_rate", "games"):
+        assert f"oracle.0-obs.{key}" in played.metrics, key
+    gifs = {a.path for a in client.list_artifacts(runs["evaluate"].info.run_id, "gifs")}
+    assert gifs and all(p.startswith("gifs/") and p.endswith(".gif") for p in gifs)
+    reported = client.list_artifacts(runs["report"].info.run_id, "report")
+    assert "report/report.md" in {a.path for a in reported}
+    assert runs["report"].data.tags["results"] == str((tmp_path / "eval" / "results.json").resolve())
+    md = (tmp_path / "outputs" / "report" / "report.md").read_text()
+    assert "over training seeds" not in md and "Newcombe" in md

@@ -8,7 +8,7 @@ import numpy as np
 
 from guidepipe.env.human import COLLISION_CAUSES
 from guidepipe.evaluation.rollout import Rollout
-from guidepipe.evaluation.stats import is_policy_loop, paired_difference, wilson_interval
+from guidepipe.evaluation.stats import is_policy_loop, is_stall, paired_difference, wilson_interval
 
 
 def loop_flags(rollout: Rollout) -> np.ndarray:
@@ -17,6 +17,14 @@ def loop_flags(rollout: Rollout) -> np.ndarray:
     for i in np.flatnonzero(rollout.timeout):
         end = int(rollout.steps[i]) + 1
         flags[i] = is_policy_loop(rollout.robot[:end, i], rollout.human[:end, i])
+    return flags
+
+
+def stall_flags(rollout: Rollout, loops: np.ndarray) -> np.ndarray:
+    """Timed-out games, not loops, whose robot stayed on one spot over its last steps."""
+    flags = np.zeros(rollout.success.size, dtype=bool)
+    for i in np.flatnonzero(rollout.timeout & ~loops):
+        flags[i] = is_stall(rollout.robot[: int(rollout.steps[i]) + 1, i])
     return flags
 
 
@@ -51,6 +59,7 @@ def summarize(
         },
         "timeout_rate": float(rollout.timeout.mean()),
         "loop_rate": float(loops.mean()),
+        "stall_rate": float(stall_flags(rollout, loops).mean()),
         "mean_steps_to_success": float(rollout.steps[rollout.success].mean()) if wins else float("nan"),
         "robot_bumps_per_game": float(rollout.bumps.mean()),
         "mean_return": float(rollout.ret.mean()),

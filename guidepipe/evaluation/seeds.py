@@ -20,7 +20,7 @@ from guidepipe.stages.variants import PLAN_SUFFIX, split_name
 SEED_TAG = "@seed"
 MEAN_KEYS = (
     "human_collision_rate", *(f"collision_{cause}_rate" for cause in COLLISION_CAUSES.values()),
-    "timeout_rate", "loop_rate", "robot_bumps_per_game", "mean_return",
+    "timeout_rate", "loop_rate", "stall_rate", "robot_bumps_per_game", "mean_return",
 )  # fmt: skip
 # means over the seeds where every seed's row has them (agents with lookahead)
 OPTIONAL_MEAN_KEYS = ("lookahead_searched_rate", "lookahead_replaced_rate")

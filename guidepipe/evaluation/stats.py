@@ -54,15 +54,28 @@ def is_policy_loop(
 
     ``robot``/``human`` are (T,2) trajectories. The ``max_states`` most frequent (robot, human)
     positions must cover ``coverage`` of the window, with at least two of them visited twice or
-    more: a cycle. Standing still (one state) is a stall, and a walk that makes progress visits
-    new states, so neither counts.
+    more, and the robot itself must move between two or more positions visited twice or more: the
+    agent's actions cycle. Standing still is a stall (``is_stall``), also when the human jitters
+    around a robot pinned against an obstacle, and a walk that makes progress visits new states, so
+    neither counts.
     """
     if len(robot) < window:
         return False
     joint = np.round(np.concatenate([robot[-window:], human[-window:]], axis=1), 1)
     _, counts = np.unique(joint, axis=0, return_counts=True)
     top = np.sort(counts)[::-1][:max_states]
-    return bool(top.sum() >= coverage * window and np.sum(top >= 2) >= 2)
+    _, robot_counts = np.unique(np.round(robot[-window:], 1), axis=0, return_counts=True)
+    robot_cycles = np.sum(robot_counts >= 2) >= 2
+    return bool(top.sum() >= coverage * window and np.sum(top >= 2) >= 2 and robot_cycles)
+
+
+def is_stall(robot: np.ndarray, window: int = 40, coverage: float = 0.8) -> bool:
+    """True if the robot spent ``coverage`` of the last ``window`` steps on one spot: stuck (against
+    an obstacle or a wall, or waiting), not cycling."""
+    if len(robot) < window:
+        return False
+    _, counts = np.unique(np.round(robot[-window:], 1), axis=0, return_counts=True)
+    return bool(counts.max() >= coverage * window)
 
 
 def seed_bootstrap(

@@ -18,7 +18,14 @@ from guidepipe.env.human import COLLISION_CAUSES
 from guidepipe.env.maps import NoSolvableMapError
 from guidepipe.env.params import SIMULATOR_VERSION
 from guidepipe.evaluation.agents import build_agents, checkpoint_for
-from guidepipe.evaluation.metrics import PAIRED_COLUMNS, format_rate, is_missing, loop_flags, summarize
+from guidepipe.evaluation.metrics import (
+    PAIRED_COLUMNS,
+    format_rate,
+    is_missing,
+    loop_flags,
+    stall_flags,
+    summarize,
+)
 from guidepipe.evaluation.rollout import make_suite, play
 from guidepipe.evaluation.seeds import (
     SEED_TAG,
@@ -31,8 +38,9 @@ from guidepipe.evaluation.seeds import (
 from guidepipe.files import atomic_write_text, run_dir
 from guidepipe.progress import step_progress
 from guidepipe.stages.variants import split_name
+from guidepipe.tracking import flatten
 
-PAIRED_KEYS = tuple(keys[0] for keys in PAIRED_COLUMNS.values())  # logged to MLflow where present
+PAIRED_KEYS = tuple(key for keys in PAIRED_COLUMNS.values() for key in keys)  # each with its interval
 LOOKAHEAD_KEYS = ("lookahead_searched_rate", "lookahead_replaced_rate")  # agents with lookahead only
 
 
@@ -41,15 +49,22 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
     agents = build_agents(cfg, params)
     out = out_dir or run_dir(cfg, "evaluate")
     cache = _cache_dir(cfg, agents)
-    with tracker.run("evaluate", tags={"stage": "evaluate", "env": cfg.env.name, "human": cfg.human.name}):
+    tags = {"stage": "evaluate", "env": cfg.env.name, "human": cfg.human.name}
+    learned = [name for name in agents if name not in ("baseline", "oracle")]
+    if learned:
+        tags |= {"repr": cfg.repr.name, "collect": cfg.collect.name}  # whose checkpoints played
+    with tracker.run("evaluate", tags=tags):
+        # the whole config (agent.temperature, env, human...), so two evaluations differ in the UI by
+        # what differed; the short names first, as the table's columns
+        played_seeds = (train_seeds(cfg) or [int(cfg.train.seed)]) if learned else []
         tracker.log_params(
             {
                 "agents": ",".join(agents),
                 "suites": str(list(cfg.evaluate.suites)),
                 "games": cfg.evaluate.games,
-                "seed": cfg.evaluate.seed,
-                "train_seeds": ",".join(map(str, train_seeds(cfg))) or str(cfg.train.seed),
+                "train_seeds": ",".join(map(str, played_seeds)) or "-",
             }
+            | flatten(OmegaConf.to_container(cfg, resolve=True))
         )
         cached = _cached_rows(cache) if cfg.evaluate.reuse else None
         if cached is not None:
@@ -93,7 +108,8 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
 def _row_metrics(prefix: str, row: dict) -> dict:
     """A results row as MLflow metrics under ``prefix``: the figures it has (only agents with lookahead
     have the lookahead rates; a missing or null figure is left out)."""
-    keys = ["success_rate", "success_ci_low", "success_ci_high", "human_collision_rate", "loop_rate"]
+    keys = ["success_rate", "success_ci_low", "success_ci_high", "games", "human_collision_rate"]
+    keys += ["timeout_rate", "loop_rate", "stall_rate", "mean_steps_to_success", "robot_bumps_per_game"]
     keys += [f"collision_{n}_rate" for n in COLLISION_CAUSES.values()]
     keys += [*PAIRED_KEYS, *LOOKAHEAD_KEYS]
     return {f"{prefix}.{key}": row[key] for key in keys if not is_missing(row.get(key))}
@@ -170,6 +186,7 @@ def _game_table(agent: str, suite: str, rollout, loops) -> pd.DataFrame:
             "collision_cause": [COLLISION_CAUSES.get(int(c), "") for c in rollout.collision_cause],
             "timeout": rollout.timeout,
             "loop": loops,
+            "stall": stall_flags(rollout, loops),
             "steps": rollout.steps.astype("int64"),
             "robot_bumps": rollout.bumps.astype("int64"),
             "return": rollout.ret.astype("float64"),
@@ -214,7 +231,7 @@ def _print_row(row: dict) -> None:
     print(
         f"{row['agent']:>13} {row['suite']:>6}: success {format_rate(row)}  collision "
         f"{100 * row['human_collision_rate']:.1f}%{_causes(row)}  timeout {100 * row['timeout_rate']:.1f}%  "
-        f"loops {100 * row['loop_rate']:.1f}%  steps to goal {steps}{_vs(row, 'bc')}{_vs(row, 'plain')}{_lookahead(row)}"
+        f"loops {100 * row['loop_rate']:.1f}%  stalls {100 * row['stall_rate']:.1f}%  steps to goal {steps}{_vs(row, 'bc')}{_vs(row, 'plain')}{_lookahead(row)}"
     )
 
 
@@ -237,9 +254,9 @@ def _vs(row: dict, other: str) -> str:
     return f"  vs {other} {100 * row[key]:+.1f} [{100 * row[f'{key}_ci_low']:+.1f}, {100 * row[f'{key}_ci_high']:+.1f}]"
 
 
-RESULTS_VERSION = (
-    4  # 2: collision causes (collision_random_step_rate, ...); 3: AFBC paired with BC; 4: games.parquet
-)
+# 2: collision causes (collision_random_step_rate, ...); 3: AFBC paired with BC; 4: games.parquet;
+# 5: a loop needs the robot itself to cycle (a robot pinned to an obstacle is a stall), stall_rate
+RESULTS_VERSION = 5
 
 
 def _cache_dir(cfg: DictConfig, agents: dict) -> Path:

@@ -127,7 +127,10 @@ def run(cfg: DictConfig, tracker) -> dict:
     out = Path(cfg.paths.root) / cfg.report.dir
     with atomic_dir(out) as tmp:  # an interrupted report leaves the previous one in place
         _write_report(cfg, tmp, results, results_path, plots)
-    with tracker.run("report", tags={"stage": "report"}):
+    # which evaluation it reports, so the UI can match the two runs
+    tags = {"stage": "report", "results": str(results_path), "env": results.get("env", "")}
+    with tracker.run("report", tags=tags):
+        tracker.log_params({"results": str(results_path), "games": results.get("games", "")})
         tracker.log_artifact(str(out), artifact_path="report")
     print(f"report: {out / 'report.md'} and {out / 'report.html'}")
     return {"report": str(out / "report.md")}
@@ -135,7 +138,9 @@ def run(cfg: DictConfig, tracker) -> dict:
 
 def _write_report(cfg: DictConfig, tmp: Path, results: dict, results_path: Path, plots) -> None:
     rows = results["rows"]
-    summary = results.get("seed_summary") or []
+    # rows over training seeds exist for learned agents only; a baseline-only evaluation has none
+    summary = [r for r in results.get("seed_summary") or [] if r.get("train_seeds")]
+    summary = results["seed_summary"] if summary else []
     headline = summary or rows  # over training seeds, when evaluate.train_seeds named them
     (tmp / "figures").mkdir()
     sections = [_table1_section(headline)]
@@ -156,7 +161,8 @@ def _write_report(cfg: DictConfig, tmp: Path, results: dict, results_path: Path,
     intro = (
         f"Evaluation: env `{results['env']}`, human model `{results['human']}`, {results['games']} games "
         f"per suite, suite seed {results['seed']}; every agent played the same games with the same human "
-        f"noise. Intervals are 95% Wilson intervals. Source: `{results_path}`."
+        f"noise. Success intervals are 95% Wilson intervals, paired differences (vs) 95% Newcombe intervals "
+        f"for paired proportions. Source: `{results_path}`."
     )
     if summary:
         intro += (

@@ -90,6 +90,7 @@ def test_summary_rows_average_each_agent_over_its_seeds():
             "collision_pull_rate": 0.01,
             "timeout_rate": 0.0,
             "loop_rate": 0.0,
+            "stall_rate": 0.0,
             "robot_bumps_per_game": 1.0,
             "mean_steps_to_success": 100.0,
             "mean_return": float(won.mean()) - 0.5,

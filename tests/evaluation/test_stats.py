@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from guidepipe.evaluation.stats import is_policy_loop, paired_difference, wilson_interval
+from guidepipe.evaluation.stats import is_policy_loop, is_stall, paired_difference, wilson_interval
 
 
 def test_wilson_known_values():
@@ -62,3 +62,17 @@ def test_loop_detection_on_hand_made_trajectories():
     assert not is_policy_loop(slow, human)
     assert not is_policy_loop(standing, human)
     assert not is_policy_loop(two_cycle[:10], human[:10])  # too short to judge
+
+
+def test_a_robot_pinned_while_the_human_jitters_is_a_stall_not_a_loop():
+    """The baseline pushing into an obstacle while the human's random steps move it back and forth
+    cycles through 2-3 joint states, but no action of the agent makes the cycle."""
+    pinned = np.full((60, 2), 50.0)
+    jitter = _walk([(80, 50), (82, 50), (80, 52)], 60)
+    assert not is_policy_loop(pinned, jitter)
+    assert is_stall(pinned)
+    two_cycle = _walk([(10, 10), (12, 10)], 60)
+    assert is_policy_loop(two_cycle, np.zeros((60, 2))) and not is_stall(two_cycle)
+    slow = np.repeat(np.stack([np.arange(15) * 2.0, np.zeros(15)], axis=1), 4, axis=0)
+    assert not is_stall(slow)  # pauses of 4 steps, then on
+    assert not is_stall(pinned[:10])  # too short to judge
