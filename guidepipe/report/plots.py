@@ -72,7 +72,10 @@ def success_vs_obstacles(rows: list[dict], path: Path) -> Path:
             [100 * (r["success_ci_high"] - r["success_rate"]) for r in mine],
         ]
         ax.errorbar(x, y, yerr=err, marker="o", capsize=3, label=agent)
-    ax.set_xlabel("obstacles")
+    games = sorted({int(r["games"]) for r in rows})
+    seeds = max((int(r.get("n_seeds") or 1) for r in rows), default=1)
+    per_point = "/".join(map(str, games)) + (f" x {seeds} training seeds" if seeds > 1 else "")
+    ax.set_xlabel(f"obstacles (n={per_point} games per point)")
     ax.set_ylabel("success (%) with 95% CI")
     ax.set_xticks(sorted({r["n_obstacles"] for r in rows}))
     ax.grid(alpha=0.3)

@@ -27,11 +27,6 @@ def rate_cell(row: dict | None) -> str:
     )
 
 
-def _paper_key(agent: str) -> str | None:
-    base = agent.split("-")[0]
-    return base if base in ("baseline", "bc", "afbc") else None
-
-
 def table1(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
     """The paper's Table 1 beside ours: one line per suite of the paper, paper % then ours."""
     agents = list(dict.fromkeys(r["agent"] for r in rows))
