@@ -1,7 +1,13 @@
-"""A standalone HTML page for the report: the same sections as the markdown, readable in a browser."""
+"""A standalone HTML page for the report: the same sections as the markdown, readable in a browser.
+
+Figures and GIFs are embedded as data URIs (each also links to its file beside the page), so the page
+shows them wherever it is opened alone: downloaded, mailed, or in MLflow's artifact preview, which
+serves one file without its neighbours.
+"""
 
 from __future__ import annotations
 
+import base64
 import html
 import re
 from pathlib import Path
@@ -23,7 +29,20 @@ def inline(text: str) -> str:
     return re.sub(r"`([^`]+)`", r"<code>\1</code>", html.escape(text))
 
 
-def to_html(title: str, intro: str, sections: list) -> str:
+MIME = {".png": "image/png", ".gif": "image/gif", ".jpg": "image/jpeg", ".svg": "image/svg+xml"}
+
+
+def _image(src: str, alt: str, base: Path | None) -> str:
+    """``<img>`` of the file ``src`` (relative to ``base``), embedded when ``base`` holds it."""
+    path = base / src if base is not None else None
+    shown = src
+    if path is not None and path.is_file():
+        mime = MIME.get(path.suffix.lower(), "application/octet-stream")
+        shown = f"data:{mime};base64,{base64.b64encode(path.read_bytes()).decode('ascii')}"
+    return f"<a href='{html.escape(src)}'><img src='{shown}' alt='{html.escape(alt)}'></a>"
+
+
+def to_html(title: str, intro: str, sections: list, base: Path | None = None) -> str:
     parts = [
         f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
         f"<style>{STYLE}</style></head><body><h1>{html.escape(title)}</h1><p>{inline(intro)}</p>",
@@ -33,12 +52,12 @@ def to_html(title: str, intro: str, sections: list) -> str:
         if kind == "table":
             parts.append(html_table(*content))
         elif kind == "image":
-            parts.append(f"<img src='{html.escape(content)}' alt='{html.escape(name)}'>")
+            parts.append(_image(content, name, base))
         elif kind == "gifs":
             parts.append(
                 "<div class='gifs'>"
                 + "".join(
-                    f"<figure style='display:inline-block'><img src='{html.escape(g)}'><figcaption>"
+                    f"<figure style='display:inline-block'>{_image(g, Path(g).stem, base)}<figcaption>"
                     f"{html.escape(Path(g).stem)}</figcaption></figure>"
                     for g in content
                 )

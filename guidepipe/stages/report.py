@@ -176,7 +176,7 @@ def _write_report(cfg: DictConfig, tmp: Path, results: dict, results_path: Path,
         intro += f" Learned agents trained on: {', '.join(f'`{d}`' for d in datasets)}."
 
     (tmp / "report.md").write_text(_to_markdown(intro, sections))
-    (tmp / "report.html").write_text(to_html("guidepipe report", intro, sections))
+    (tmp / "report.html").write_text(to_html("guidepipe report", intro, sections, base=tmp))
 
 
 def _table1_section(rows: list[dict]) -> tuple:

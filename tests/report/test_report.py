@@ -76,6 +76,14 @@ def test_report_holds_the_given_numbers_and_its_figures_open(compose_cfg, tmp_pa
     for text in (md, html):
         assert "figures/success_vs_obstacles.png" in text and "gifs/afbc-256-1-obs-success-3.gif" in text
     assert "<table>" in html and "95.0 [" in html
+    # the page stands alone (MLflow's preview serves one file): every image is embedded
+    import base64
+    import re
+
+    embedded = re.findall(r"<img src='data:image/(?:png|gif);base64,([^']+)'", html)
+    assert len(embedded) == html.count("<img ") and len(embedded) >= 2
+    figure = (out / "figures" / "success_vs_obstacles.png").read_bytes()
+    assert any(base64.b64decode(e) == figure for e in embedded)
     image = iio.imread(out / "figures" / "success_vs_obstacles.png")
     assert image.ndim == 3 and image.shape[0] > 100
     gif = iio.imread(out / "gifs" / "afbc-256-1-obs-success-3.gif", index=None)
