@@ -79,7 +79,22 @@ def _format(value: Any) -> str:
         return "{" + ",".join(f"{k}:{_format(v)}" for k, v in value.items()) + "}"
     if isinstance(value, list):
         return "[" + ",".join(_format(v) for v in value) + "]"
-    return "''" if value == "" else str(value)
+    if isinstance(value, str) and (value == "" or re.search(HYDRA_SYNTAX, value)):
+        return "'" + value.replace("\\", "\\\\").replace("'", "\\'") + "'"  # Hydra's quoted string
+    return str(value)
+
+
+HYDRA_SYNTAX = r"[,()\[\]{}:=' \"\\]|^\s|\s$"  # what Hydra's override grammar reads as syntax in a value
+
+
+def shell_word(override: str) -> str:
+    """``override`` as one shell word: as it is when safe, else in double quotes (which keep Hydra's
+    inner single quotes readable), else in shlex's single quotes."""
+    if shlex.quote(override) == override:
+        return override
+    if not re.search(r'["$`\\!]', override):
+        return f'"{override}"'
+    return shlex.quote(override)
 
 
 def _flat(d: dict, prefix: str) -> dict[str, Any]:
@@ -147,4 +162,4 @@ def command(stage: str, cfg: DictConfig, names: tuple[str, ...]) -> str:
     if overrides is None:
         overrides = _rebuilt_overrides(cfg, names)
     keep = [o for o in overrides if _top(o) in (*names, "paths", "experiment")]  # experiments set any section
-    return " ".join(["guidepipe", stage, *(shlex.quote(o) for o in keep)])
+    return " ".join(["guidepipe", stage, *(shell_word(o) for o in keep)])

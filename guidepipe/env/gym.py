@@ -10,7 +10,8 @@ drawn with ``maps.sample_map`` and the human's noise comes from the same generat
 Observations come from ``guidepipe.representations.build`` (any ``repr`` name: world, egocentric,
 pixel, lidar), the same code that makes the training features; ``history=k`` adds the human's
 last k moves (``repr.history``), remembered by the env across steps; ``repr_options`` sets the other
-``repr.*`` options (``{"route": True, "n_rays": 90}``). ``checkpoint=path/to/best.pt`` gives exactly
+``repr.*`` options (``{"route": False, "n_rays": 90}``) over those of ``conf/repr/<name>.yaml``, so
+``repr="lidar"`` is the pipeline's lidar, route hint included. ``checkpoint=path/to/best.pt`` gives exactly
 the features that checkpoint was trained on (its representation, options and training goal radius),
 so a trained policy can be played in the env. Float observations are unbounded (+-inf: the route
 hint, for one, has no useful bound); integer ones (pixel) get their dtype's range.
@@ -80,13 +81,32 @@ def _representation(
     known = {f.name for f in fields(Options)} - {"history"}  # history= is its own argument
     unknown = sorted(set(options or {}) - known)
     if unknown:
+        hint = (
+            " (the human's past moves are the keyword history=k, not a repr option)"
+            if "history" in unknown
+            else ""
+        )
         raise ConfigError(
-            f"GuideLeashEnv: unknown repr option(s) {unknown}; the options are {sorted(known)} "
+            f"GuideLeashEnv: unknown repr option(s) {unknown}{hint}; the options are {sorted(known)} "
             "(conf/repr/, guidepipe.representations.base.Options)."
         )
-    return build(
-        {"name": name or "world", **asdict(Options()), **(options or {}), "history": history}, params
-    )
+    name = name or "world"
+    defaults = {**asdict(Options()), **_preset_options(name)}
+    return build({**defaults, **(options or {}), "name": name, "history": history}, params)
+
+
+def _preset_options(name: str) -> dict:
+    """The options ``conf/repr/<name>.yaml`` sets (lidar: the route hint on), so ``repr="lidar"`` gives
+    the pipeline's lidar features; none when conf/ is not beside the package (a wheel install)."""
+    from omegaconf import OmegaConf
+
+    from guidepipe.cli import conf_dir
+
+    path = conf_dir() / "repr" / f"{name}.yaml"
+    if not path.is_file():
+        return {}
+    preset = OmegaConf.to_container(OmegaConf.load(path))
+    return {k: v for k, v in preset.items() if k not in ("name", "history")}
 
 
 def _observation_space(rep) -> spaces.Box:
@@ -160,7 +180,7 @@ class GuideLeashEnv(gymnasium.Env):
     def step(self, action):
         if self.state is None:
             raise RuntimeError("GuideLeashEnv.step() called before reset().")
-        action = np.array([int(action)], dtype=np.int64)
+        action = np.array([np.asarray(action).item()], dtype=np.int64)  # an int, or a policy's (1,) array
         if not 0 <= action[0] < N_ACTIONS:
             raise ValueError(f"action {int(action[0])} is outside Discrete({N_ACTIONS}).")
         self.past.push(self.state)  # the state this step leaves is the newest past

@@ -37,7 +37,7 @@ from guidepipe.evaluation.seeds import (
 )
 from guidepipe.files import atomic_write_text, run_dir
 from guidepipe.progress import step_progress
-from guidepipe.stages.variants import split_name
+from guidepipe.stages.variants import PLAN_SUFFIX, split_name
 from guidepipe.tracking import flatten
 
 PAIRED_KEYS = tuple(key for keys in PAIRED_COLUMNS.values() for key in keys)  # each with its interval
@@ -251,7 +251,10 @@ def _vs(row: dict, other: str) -> str:
     key = f"diff_vs_{other}"
     if is_missing(row.get(key)):
         return ""
-    return f"  vs {other} {100 * row[key]:+.1f} [{100 * row[f'{key}_ci_low']:+.1f}, {100 * row[f'{key}_ci_high']:+.1f}]"
+    label = other
+    if other == "bc" and split_name(split_seed(row["agent"])[0])[1]:
+        label = "bc" + PLAN_SUFFIX  # an agent with lookahead is paired with BC with lookahead
+    return f"  vs {label} {100 * row[key]:+.1f} [{100 * row[f'{key}_ci_low']:+.1f}, {100 * row[f'{key}_ci_high']:+.1f}]"
 
 
 # 2: collision causes (collision_random_step_rate, ...); 3: AFBC paired with BC; 4: games.parquet;

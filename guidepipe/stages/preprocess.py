@@ -69,7 +69,7 @@ def _check_recordings_unchanged(cfg: DictConfig, raw: RawDataset) -> None:
     if input_hash(folder, games) != raw.manifest["input_hash"]:
         raise GuidepipeError(
             f"the recorded games in {folder} changed after {raw.path} was imported from them. Import them again "
-            f"(delete {raw.path} and run `guidepipe collect collect=import collect.path={cfg.collect.path}`), or "
+            f"(delete {raw.path} and run `{keys.command('collect', cfg, raw_sections(cfg))}`), or "
             "import the new files under another collect.name to keep both."
         )
 

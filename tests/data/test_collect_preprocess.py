@@ -232,4 +232,5 @@ def test_maps_with_more_obstacles_than_slots_are_named_before_features_are_writt
     message = str(err.value)
     assert f"episode(s) {', '.join(map(str, too_full[:10]))}" in message
     assert f"repr.max_obstacles={int(raw.maps['n_obstacles'].max())}" in message
-    assert not list(keys.processed_dir(cfg).parent.glob(f"{cfg.collect.name}-{name}-*"))
+    target = keys.processed_dir(cfg)
+    assert not target.exists() and not list(target.parent.glob(f".{target.name}*"))  # nor a temporary one

@@ -105,6 +105,11 @@ def _command_in(message: str) -> list[str]:
     [
         ("repr=pixel", "collect.games=7", "preprocess.seed=3"),
         ("collect=import", "collect.path=/x/rec", "repr=world"),
+        (
+            "collect=import",
+            "collect.path='/x/rec, take 2 (copy)'",
+            "repr=world",
+        ),  # Hydra-quoted, in the command too
         ("env@collect_env=paper", "human=noisy", "collect.skills=[{name:a,weight:1.0}]"),
     ],
 )

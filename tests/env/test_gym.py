@@ -168,8 +168,40 @@ def test_repr_options_reach_the_features_and_unknown_ones_are_refused():
     assert env.observation_space.contains(obs)
     with pytest.raises(ConfigError, match="n_ray"):
         GuideLeashEnv(repr="lidar", repr_options={"n_ray": 90})
-    with pytest.raises(ConfigError, match="history"):  # history= is the argument: not dropped silently
+    with pytest.raises(
+        ConfigError, match="keyword history=k"
+    ):  # history= is the argument: not dropped silently
         GuideLeashEnv(repr="lidar", repr_options={"history": 3})
+
+
+def test_a_named_representation_has_the_pipelines_default_options():
+    """repr="lidar" gave the paper's 1082 lidar features while the pipeline's lidar (conf/repr/lidar.yaml)
+    has the route hint, so default checkpoints could not be played in a default env."""
+    from omegaconf import OmegaConf
+
+    from guidepipe.cli import compose, conf_dir
+    from guidepipe.representations import build
+
+    assert OmegaConf.load(conf_dir() / "repr" / "lidar.yaml").route is True
+    cfg = compose("evaluate", [])
+    pipeline = build(cfg.repr, GuideLeashEnv(repr="lidar").params)
+    env = GuideLeashEnv(repr="lidar")
+    assert env.observation_space.shape == pipeline.shape == (1086,)
+    assert env.representation.meta() == pipeline.meta()
+    paper = GuideLeashEnv(repr="lidar", repr_options={"route": False})
+    assert paper.observation_space.shape == (1082,)  # the paper's lidar, asked for by name
+
+
+def test_step_takes_a_policys_one_element_action_array():
+    """LearnedAgent.act returns one action per game, shape (1,) for one env; step refused it."""
+    env = GuideLeashEnv(repr="world")
+    played = []
+    for action in (np.array([1]), 1, np.int64(1)):
+        env.reset(seed=1)
+        played.append(env.step(action)[0])
+    assert np.array_equal(played[0], played[1]) and np.array_equal(played[0], played[2])
+    with pytest.raises(ValueError):
+        env.step(np.array([1, 2]))  # two actions are not one
 
 
 def test_checkpoint_gives_the_features_the_policy_was_trained_on(tmp_path):
@@ -208,12 +240,14 @@ def test_make_vec_gives_the_batched_vector_env():
     envs = _vector(6, repr="lidar", env="recordings")
     assert isinstance(envs, GuideLeashVectorEnv)
     assert isinstance(gymnasium.make_vec(ENV_ID, num_envs=2), GuideLeashVectorEnv)  # the default mode
-    assert envs.observation_space.shape == (6, 1082) and envs.action_space.shape == (6,)
+    assert envs.observation_space.shape == (6, 1086) and envs.action_space.shape == (
+        6,
+    )  # with the route hint
     obs, info = envs.reset(seed=0)
     assert envs.observation_space.contains(obs) and info["t"].tolist() == [0] * 6
     assert len({tuple(goal) for goal in envs.state.goal}) == 6  # six different maps
     obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
-    assert obs.shape == (6, 1082) and reward.shape == terminated.shape == truncated.shape == (6,)
+    assert obs.shape == (6, 1086) and reward.shape == terminated.shape == truncated.shape == (6,)
     assert info["t"].tolist() == [1] * 6 and info["success"].dtype == bool and info["_success"].shape == (6,)
     with pytest.raises(ValueError, match="6 values"):
         envs.step(np.zeros(5, dtype=int))

@@ -89,3 +89,14 @@ def test_an_evaluate_interrupted_while_drawing_gifs_leaves_nothing(compose_cfg, 
     evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "run")  # the same command again finishes the run
     assert (tmp_path / "run" / "results.json").exists()
     assert len(list((tmp_path / "run" / "gifs").glob("*.gif"))) >= 2
+
+
+def test_an_agent_with_lookahead_names_bc_with_lookahead_as_its_partner():
+    row = {
+        "agent": "afbc-256+plan@seed1",
+        "diff_vs_bc": 0.01,
+        "diff_vs_bc_ci_low": -0.02,
+        "diff_vs_bc_ci_high": 0.04,
+    }
+    assert evaluate._vs(row, "bc") == "  vs bc+plan +1.0 [-2.0, +4.0]"
+    assert evaluate._vs(row | {"agent": "afbc-256"}, "bc") == "  vs bc +1.0 [-2.0, +4.0]"
