@@ -46,6 +46,14 @@ def build_agents(cfg: DictConfig, params: EnvParams) -> dict:
     from guidepipe.stages.variants import split_name
 
     seeds = train_seeds(cfg)
+    named = {split_name(str(name))[0] for name in cfg.agent.agents}
+    unused = [name for name in cfg.agent.checkpoints if name not in named]
+    if unused:  # +agent.checkpoints.mine=... without mine in agent.agents played the defaults silently
+        listed = ",".join([*map(str, cfg.agent.agents), *unused])
+        print(
+            f"note: agent.checkpoints names {', '.join(unused)}, which agent.agents={list(cfg.agent.agents)} "
+            f'does not play; add it to play it ("agent.agents=[{listed}]").'
+        )
     agents = {}
     for name in cfg.agent.agents:
         base, planned = split_name(name)

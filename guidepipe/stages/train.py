@@ -135,9 +135,15 @@ def _log_reused(cfg: DictConfig, tracker, stable: Path, summary: dict) -> None:
     """
     from guidepipe.tracking import flatten
 
+    from guidepipe.data.keys import processed_dir
+
+    data = processed_dir(cfg)  # the address this model's data has, as in a training run's tags
+    meta = json.loads((data / "meta.json").read_text()) if (data / "meta.json").is_file() else {}
     tags = {
         "stage": "train", "model": agent_name(cfg), "repr": cfg.repr.name, "checkpoint_key": stable.name,
-        "reused": "true", "checkpoint": str(stable / "best.pt"),
+        "reused": "true", "checkpoint": str(stable / "best.pt"), "dataset": data.name,
+        "dataset_hash": meta.get("config_hash", data.name.rsplit("-", 1)[-1]),
+        "source_hash": meta.get("source", {}).get("content_hash", ""),
     }  # fmt: skip
     with tracker.run(f"train-{agent_name(cfg)}-{cfg.repr.name}", tags=tags):
         tracker.log_params(flatten(OmegaConf.to_container(cfg, resolve=True)))

@@ -213,6 +213,8 @@ def test_a_reused_model_is_logged_too_with_its_history(compose_cfg, tmp_path):
     (reused,) = [r for r in runs if r.data.tags.get("reused") == "true"]
     (trained,) = [r for r in runs if r.data.tags.get("reused") != "true"]
     assert reused.data.tags["checkpoint_key"] == trained.data.tags["checkpoint_key"]
+    for tag in ("dataset", "dataset_hash", "source_hash"):  # filter on the data in the UI, reused or not
+        assert reused.data.tags[tag] == trained.data.tags[tag], tag
     assert reused.data.tags["model"] == "afbc-32" and reused.data.params["model.critic_width"] == "32"
     assert reused.data.metrics["best_val_acc"] == pytest.approx(first["best_val_acc"])
     for key in ("val_acc", "critic_loss"):

@@ -83,3 +83,20 @@ def test_an_agent_with_lookahead_and_no_checkpoint_names_the_train_command(tmp_p
         GuidepipeError, match=f"nothing to evaluate; train them first \\(e.g. guidepipe train {command}"
     ):
         build_agents(cfg, env_params(cfg.env, cfg.human))
+
+
+def test_a_checkpoint_named_but_not_played_gets_a_note(tmp_path, capsys):
+    """+agent.checkpoints.mine=... without mine in agent.agents used to play the defaults in silence."""
+    from guidepipe.config import env_params
+    from guidepipe.evaluation.agents import build_agents
+
+    cfg = compose(
+        "evaluate",
+        [f"paths.root={tmp_path}", "agent.agents=[baseline]", f"+agent.checkpoints.mine={tmp_path}/x.pt"],
+    )
+    agents = build_agents(cfg, env_params(cfg.env, cfg.human))
+    assert list(agents) == ["baseline"]
+    assert (
+        "agent.checkpoints names mine, which agent.agents=['baseline'] does not play; add it to play it (\"agent.agents=[baseline,mine]\")"
+        in capsys.readouterr().out
+    )
