@@ -133,9 +133,8 @@ def _log_reused(cfg: DictConfig, tracker, stable: Path, summary: dict) -> None:
     It carries the config, the kept model's figures and its epoch history (from ``last.pt``), tagged
     ``reused=true``; the checkpoint itself stays with the run that trained it (same ``checkpoint_key``).
     """
-    from guidepipe.tracking import flatten
-
     from guidepipe.data.keys import processed_dir
+    from guidepipe.tracking import flatten
 
     data = processed_dir(cfg)  # the address this model's data has, as in a training run's tags
     meta = json.loads((data / "meta.json").read_text()) if (data / "meta.json").is_file() else {}
