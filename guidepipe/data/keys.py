@@ -74,17 +74,17 @@ def hydra_overrides() -> list[str] | None:
         return None
 
 
+HYDRA_SYNTAX = r"[,()\[\]{}:=' \"\\]|^\s|\s$"  # what Hydra's override grammar reads as syntax in a value
+
+
 def _format(value: Any) -> str:
     if isinstance(value, dict):
         return "{" + ",".join(f"{k}:{_format(v)}" for k, v in value.items()) + "}"
     if isinstance(value, list):
         return "[" + ",".join(_format(v) for v in value) + "]"
     if isinstance(value, str) and (value == "" or re.search(HYDRA_SYNTAX, value)):
-        return "'" + value.replace("\\", "\\\\").replace("'", "\\'") + "'"  # Hydra's quoted string
+        return "'" + value.replace("'", "\\'") + "'"  # Hydra's quoted string (a quote inside escaped)
     return str(value)
-
-
-HYDRA_SYNTAX = r"[,()\[\]{}:=' \"\\]|^\s|\s$"  # what Hydra's override grammar reads as syntax in a value
 
 
 def shell_word(override: str) -> str:

@@ -138,9 +138,9 @@ def run(cfg: DictConfig, tracker) -> dict:
 
 def _write_report(cfg: DictConfig, tmp: Path, results: dict, results_path: Path, plots) -> None:
     rows = results["rows"]
-    # rows over training seeds exist for learned agents only; a baseline-only evaluation has none
-    summary = [r for r in results.get("seed_summary") or [] if r.get("train_seeds")]
-    summary = results["seed_summary"] if summary else []
+    summary = results.get("seed_summary") or []
+    if not any(r.get("train_seeds") for r in summary):
+        summary = []  # only the baseline or oracle played: nothing was averaged over training seeds
     headline = summary or rows  # over training seeds, when evaluate.train_seeds named them
     (tmp / "figures").mkdir()
     sections = [_table1_section(headline)]
