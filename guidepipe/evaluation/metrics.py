@@ -35,6 +35,8 @@ def summarize(
     reference: Rollout | None,
     bc: Rollout | None = None,
     plain: Rollout | None = None,
+    loops: np.ndarray | None = None,
+    stalls: np.ndarray | None = None,
 ) -> dict:
     """One results row: rates with 95% Wilson intervals, game count, paired difference to ``reference``
     (the baseline), for an AFBC agent to ``bc`` (does the filter beat plain imitation?) and, for an
@@ -42,7 +44,8 @@ def summarize(
     n = int(rollout.success.size)
     wins = int(rollout.success.sum())
     low, high = wilson_interval(wins, n)
-    loops = loop_flags(rollout)
+    loops = loop_flags(rollout) if loops is None else loops  # the caller's, when it has them already
+    stalls = stall_flags(rollout, loops) if stalls is None else stalls
     row = {
         "agent": agent,
         "suite": suite,
@@ -59,7 +62,7 @@ def summarize(
         },
         "timeout_rate": float(rollout.timeout.mean()),
         "loop_rate": float(loops.mean()),
-        "stall_rate": float(stall_flags(rollout, loops).mean()),
+        "stall_rate": float(stalls.mean()),
         "mean_steps_to_success": float(rollout.steps[rollout.success].mean()) if wins else float("nan"),
         "robot_bumps_per_game": float(rollout.bumps.mean()),
         "mean_return": float(rollout.ret.mean()),

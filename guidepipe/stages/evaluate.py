@@ -129,6 +129,8 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
             # AFBC against BC on the same games (with lookahead, against BC with lookahead), and an
             # agent with lookahead against the same policy without it, when those played (same seed)
             bc, plain = partners(name)
+            loops = loop_flags(rollout)  # once, for the row, games.parquet and the GIFs
+            stalls = stall_flags(rollout, loops)
             row = summarize(
                 name,
                 suite.name,
@@ -136,15 +138,17 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
                 reference if name != "baseline" else None,
                 rollouts.get(bc) if bc else None,
                 rollouts.get(plain) if plain else None,
+                loops=loops,
+                stalls=stalls,
             )
             row["n_obstacles"] = int(k)
             # an agent with lookahead: how often it searched and replaced moves (this suite, until its next reset)
             if hasattr(agents[name], "statistics"):
                 row.update(agents[name].statistics())
             rows.append(row)
-            examples[(name, suite.name)] = (suite, rollout, loop_flags(rollout))
+            examples[(name, suite.name)] = (suite, rollout, loops)
             outcomes[(name, suite.name)] = rollout.success
-            games.append(_game_table(name, suite.name, rollout, examples[(name, suite.name)][2]))
+            games.append(_game_table(name, suite.name, rollout, loops, stalls))
             _print_row(row)
     summary = summary_rows(rows, outcomes) if train_seeds(cfg) else []
     for row in summary:
@@ -173,7 +177,7 @@ def _play_shown(agent, suite, name: str):
         return play(agent, suite, shown)
 
 
-def _game_table(agent: str, suite: str, rollout, loops) -> pd.DataFrame:
+def _game_table(agent: str, suite: str, rollout, loops, stalls) -> pd.DataFrame:
     """Every game's outcome, for paired analyses of your own (games.parquet: one row per agent,
     suite and game; game i of a suite is the same map and human noise for every agent)."""
     return pd.DataFrame(
@@ -186,7 +190,7 @@ def _game_table(agent: str, suite: str, rollout, loops) -> pd.DataFrame:
             "collision_cause": [COLLISION_CAUSES.get(int(c), "") for c in rollout.collision_cause],
             "timeout": rollout.timeout,
             "loop": loops,
-            "stall": stall_flags(rollout, loops),
+            "stall": stalls,
             "steps": rollout.steps.astype("int64"),
             "robot_bumps": rollout.bumps.astype("int64"),
             "return": rollout.ret.astype("float64"),
