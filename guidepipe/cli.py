@@ -263,15 +263,15 @@ def run_stage(cfg) -> dict:
             )
             return module.run(cfg, make_tracker(cfg))
     except GuidepipeError as err:
+        _remove_empty_run_dir()  # debug or not: the traceback is the record, an empty run dir is not
         if cfg.debug:
             raise
-        _remove_empty_run_dir()
         print(f"error: {err}", file=sys.stderr)
         sys.exit(err.exit_code)
     except KeyboardInterrupt as err:
+        _remove_empty_run_dir()
         if cfg.debug:
             raise
-        _remove_empty_run_dir()
         how = "terminated (SIGTERM)" if isinstance(err, Terminated) else "interrupted"
         print(
             f"\nguidepipe {cfg.stage}: {how}. Every file is written whole or not at all, so what is "

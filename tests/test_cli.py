@@ -116,6 +116,12 @@ def test_a_failed_run_leaves_no_empty_run_dir(tmp_path):
     assert not (tmp_path / "outputs" / "runs").exists()  # not even the empty folders above the run dir
 
 
+def test_a_failed_run_under_debug_shows_the_traceback_and_leaves_no_empty_run_dir(tmp_path):
+    result = guidepipe("train", f"paths.root={tmp_path}", "tracking=none", "debug=true")
+    assert result.returncode != 0 and "Traceback" in result.stderr and "GuidepipeError" in result.stderr
+    assert not (tmp_path / "outputs" / "runs").exists()
+
+
 def test_help_into_a_closed_pipe_is_not_an_error():
     import subprocess
     import sys
