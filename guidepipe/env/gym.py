@@ -13,8 +13,9 @@ last k moves (``repr.history``), remembered by the env across steps; ``repr_opti
 ``repr.*`` options (``{"route": False, "n_rays": 90}``) over those of ``conf/repr/<name>.yaml``, so
 ``repr="lidar"`` is the pipeline's lidar, route hint included. ``checkpoint=path/to/best.pt`` gives exactly
 the features that checkpoint was trained on (its representation, options and training goal radius),
-so a trained policy can be played in the env. Float observations are unbounded (+-inf: the route
-hint, for one, has no useful bound); integer ones (pixel) get their dtype's range.
+so a trained policy can be played in the env. The observation Box is the features' range over every
+state of the env's map (``Representation.bounds``): lidar rays and world positions in [0, 1], pixels
+0..255, the route hint within the map's size in leashes.
 This module is the shell around the pure simulator: it is the only file of ``env/`` that imports
 gymnasium or other parts of the package (lazily, so the simulator stays import-light).
 """
@@ -110,12 +111,8 @@ def _preset_options(name: str) -> dict:
 
 
 def _observation_space(rep) -> spaces.Box:
-    dtype = np.dtype(rep.dtype)
-    if np.issubdtype(dtype, np.integer):
-        low, high = np.iinfo(dtype).min, np.iinfo(dtype).max
-    else:
-        low, high = -np.inf, np.inf
-    return spaces.Box(low=low, high=high, shape=tuple(rep.shape), dtype=dtype)
+    low, high = rep.bounds()  # the features' range over every state of the map
+    return spaces.Box(low=low, high=high, dtype=np.dtype(rep.dtype))
 
 
 def _draw_maps(params: EnvParams, n_obstacles: int, rng: np.random.Generator, count: int) -> State:

@@ -144,6 +144,38 @@ class Representation:
         """Features of the current frame, ``(B, *frame_shape())``."""
         raise NotImplementedError
 
+    def frame_bounds(self, span: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Lowest and highest value of each frame feature, flat, for every state on a map of size
+        ``span``: goal and obstacles inside it, the players at most ``step_size`` outside (the human's
+        colliding step into the border ends a game there)."""
+        raise NotImplementedError
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(low, high)`` of the features, shape ``self.shape``, over every state of the geometry's
+        map: gymnasium's observation Box (a checkpoint plays only on its own map size, ``from_meta``).
+        Conservative where the exact extreme depends on the dynamics (the leash's tension)."""
+        g, o = self.geometry, self.options
+        span = np.array([g.width, g.height])
+        low, high = self.frame_bounds(span)
+        lows, highs = [np.ravel(low)], [np.ravel(high)]
+        appended = []
+        if o.human_clearance:
+            appended.append((np.zeros(CLEARANCE_FEATURES), np.ones(CLEARANCE_FEATURES)))
+        if o.route:  # the carrot is a point of the map; a player is at most a step off it
+            reach = np.tile(span + g.step_size, 2) / g.leash
+            appended.append((-reach, reach))
+        if o.history:  # no move is longer than the map
+            reach = np.tile(span, o.history) / g.step_size
+            appended.append((-reach, reach))
+        for lo, hi in appended:
+            lows.append(lo)
+            highs.append(hi)
+        shape = self.shape
+        return (
+            np.concatenate(lows).reshape(shape).astype(self.dtype),
+            np.concatenate(highs).reshape(shape).astype(self.dtype),
+        )
+
     @property
     def extras(self) -> int:
         """Number of features appended to the frame's own: human clearance, route hint, motion history."""

@@ -3,7 +3,8 @@
 Features (float32, ``5 + 5 * max_obstacles``): ``(human - robot)``, ``(goal - robot)``, then per
 obstacle slot ``(centre - robot, half width, half height)``, each divided by ``(width, height)``;
 then the slot mask (1 real, 0 padding); then the leash tension ``|robot - human| / leash``
-(1 = taut). Padding slots are zeros. Values lie in [-1, 1] (tension in [0, 1]). Like the paper's
+(1 = taut). Padding slots are zeros. Values lie in [-1, 1] (tension in [0, 1]), up to a step beyond
+where the human's colliding step into the border ends a game. Like the paper's
 relative position vectors, it holds no distance to the map border.
 """
 
@@ -26,6 +27,18 @@ class Egocentric(Representation):
 
     def frame_shape(self) -> tuple[int, ...]:
         return (5 + 5 * self.options.max_obstacles,)
+
+    def frame_bounds(self, span: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        g, k = self.geometry, self.options.max_obstacles
+        size = np.array([g.width, g.height])
+        scale = (span + g.step_size) / size  # any offset from a player: a player may be a step off the map
+        offset = np.tile(scale, 2)  # human - robot, goal - robot
+        slot_low = np.tile(np.concatenate([-scale, [0.0, 0.0]]), k)  # centre - robot, half w, half h
+        slot_high = np.tile(np.concatenate([scale, span / size / 2]), k)
+        tension = np.hypot(*(span + 2 * g.step_size)) / g.leash  # the leash keeps it near 1: conservative
+        low = np.concatenate([-offset, slot_low, np.zeros(k), [0.0]])
+        high = np.concatenate([offset, slot_high, np.ones(k), [tension]])
+        return low, high
 
     def frame_features(self, state: State) -> np.ndarray:
         size = np.array([self.geometry.width, self.geometry.height])

@@ -77,6 +77,11 @@ class Lidar(Representation):
     def frame_shape(self) -> tuple[int, ...]:
         return (3 * self.options.n_rays + 2,)
 
+    def frame_bounds(self, span: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        g, n = self.geometry, self.options.n_rays
+        scale = (span + g.step_size) / (g.width, g.height)  # goal - robot
+        return np.concatenate([np.zeros(3 * n), -scale]), np.concatenate([np.ones(3 * n), scale])
+
     def frame_features(self, state: State) -> np.ndarray:
         robot = np.asarray(state.robot, dtype=np.float64)
         human = np.asarray(state.human, dtype=np.float64)

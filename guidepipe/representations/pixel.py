@@ -27,6 +27,10 @@ class Pixel(Representation):
     def frame_shape(self) -> tuple[int, ...]:
         return (3, self.options.pixel_height, self.options.pixel_width)
 
+    def frame_bounds(self, span: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        size = int(np.prod(self.frame_shape()))
+        return np.zeros(size), np.full(size, 255)
+
     def frame_features(self, state: State) -> np.ndarray:
         labels = render_labels(self._params, state, self.options.pixel_width, self.options.pixel_height)
         # The palette lookup channel by channel writes channels-first directly (same pixels as render_batch).

@@ -3,7 +3,8 @@
 Features (float32, ``6 + 5 * max_obstacles``): robot, human and goal ``(x / width, y / height)``,
 then per obstacle slot ``(x / width, y / height, w / width, h / height)`` (top-left corner and
 size), then the slot mask (1 real, 0 padding). Real obstacles fill the first slots in their
-order; padding slots are zeros. Values lie in [0, 1] for states inside the map.
+order; padding slots are zeros. Values lie in [0, 1] for states inside the map (a player's position
+up to a step outside it, where the human's colliding step into the border ends a game).
 """
 
 from __future__ import annotations
@@ -22,6 +23,15 @@ class World(Representation):
 
     def frame_shape(self) -> tuple[int, ...]:
         return (6 + 5 * self.options.max_obstacles,)
+
+    def frame_bounds(self, span: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        g, k = self.geometry, self.options.max_obstacles
+        size = np.array([g.width, g.height])
+        players_low, players_high = np.tile(-g.step_size / size, 2), np.tile((span + g.step_size) / size, 2)
+        goal_and_slots = np.tile(span / size, 1 + 2 * k)  # goal, then each slot's corner and size
+        low = np.concatenate([players_low, np.zeros(2 + 5 * k)])
+        high = np.concatenate([players_high, goal_and_slots, np.ones(k)])
+        return low, high
 
     def frame_features(self, state: State) -> np.ndarray:
         size = np.array([self.geometry.width, self.geometry.height])

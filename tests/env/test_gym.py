@@ -127,6 +127,40 @@ def test_every_representation_passes_check_env(name):
     assert obs.shape == env.observation_space.shape and obs.dtype == env.observation_space.dtype
 
 
+@pytest.mark.parametrize(
+    "name, options, history",
+    [
+        ("world", {}, 0),
+        ("egocentric", {}, 0),
+        ("lidar", {"human_clearance": True, "n_rays": 36}, 2),
+        ("pixel", {}, 0),
+    ],
+)
+def test_observations_stay_in_the_bounded_box_through_random_games(name, options, history):
+    """The Box is finite (check_env warned on +-inf) and holds every observation, terminal ones
+    included: collisions into the border, drags, the human's random steps on crowded maps."""
+    envs = gymnasium.make_vec(
+        ENV_ID,
+        num_envs=32,
+        vectorization_mode="vector_entry_point",
+        repr=name,
+        repr_options=options,
+        history=history,
+        n_obstacles=3,
+        human={"epsilon": 0.5},
+        max_steps=40,
+    )
+    space = envs.single_observation_space
+    assert np.isfinite(space.low).all() and np.isfinite(space.high).all()
+    obs, _ = envs.reset(seed=3)
+    rng, outside, collisions = np.random.default_rng(0), 0, 0
+    for _ in range(600):
+        obs, _, _, _, info = envs.step(rng.integers(0, 5, 32))
+        outside += sum(not space.contains(o) for o in obs)
+        collisions += int(info["human_collision"].sum())
+    assert collisions >= 10 and outside == 0
+
+
 def test_observation_is_the_representation_of_the_state():
     env = GuideLeashEnv(repr="egocentric")
     obs, _ = env.reset(seed=2)
