@@ -98,6 +98,28 @@ def _skip(cfg: DictConfig, tracker, stable: Path) -> dict:
     return {**summary, "checkpoint": str(stable / "best.pt"), "skipped": True}
 
 
+def _data_changed(cfg: DictConfig, best: Path) -> str | None:
+    """Why ``best`` was trained on other data than the config's processed dataset holds now, or None.
+
+    The checkpoint's address hashes the config only; an import whose recordings changed is collected
+    and preprocessed again under the same names, so the raw content hash it was trained on decides.
+    A checkpoint that predates the record (no hash) is taken as it is."""
+    from guidepipe.algos.checkpoint import load_checkpoint
+    from guidepipe.data.keys import processed_dir
+
+    trained_on = load_checkpoint(best).get("dataset", {}).get("source_hash")
+    meta_path = processed_dir(cfg) / "meta.json"
+    if not trained_on or not meta_path.is_file():
+        return None  # no record, or no data to train on (load_processed says so)
+    now = json.loads(meta_path.read_text()).get("source", {}).get("content_hash")
+    if now is None or now == trained_on:
+        return None
+    return (
+        f"{best} was trained on {meta_path.parent.name} when its raw data had content hash {trained_on}; "
+        f"the raw data now has {now} (collected again)"
+    )
+
+
 def _loads(best: Path) -> bool:
     """Whether ``best`` reads back as a checkpoint; if not (truncated, corrupted, foreign or of an
     older format version) a note says it is being replaced and the model is trained again. One of a
@@ -168,7 +190,11 @@ def run(cfg: DictConfig, tracker) -> dict:
     stable = checkpoint_dir(cfg)
     force = bool(cfg.train.get("force", False))
     if (stable / "best.pt").exists() and not force and not cfg.train.resume and _loads(stable / "best.pt"):
-        return _skip(cfg, tracker, stable)
+        changed = _data_changed(cfg, stable / "best.pt")
+        if changed is None:
+            return _skip(cfg, tracker, stable)
+        print(f"note: {changed}; training it again.")
+        force = True  # neither last.pt nor a shorter run of the old data is continued
     dataset = load_processed(cfg)
     run_dir = _run_dir(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -225,7 +251,12 @@ def _fit(cfg, dataset, run_dir: Path, stable: Path, resolved: dict, tracker, for
     meta = {
         "representation": dataset.meta.get("representation", {}),
         "config": resolved,
-        "dataset": {"path": str(dataset.path), "name": dataset.path.name, "rows": len(dataset.transitions)},
+        "dataset": {
+            "path": str(dataset.path),
+            "name": dataset.path.name,
+            "rows": len(dataset.transitions),
+            "source_hash": dataset.meta.get("source", {}).get("content_hash", ""),
+        },  # fmt: skip
     }
     trainer = Trainer(TrainData.from_processed(dataset), cfg.model, cfg.train, cfg.collect_env.gamma, meta)
     shorter = None if force or (stable / "last.pt").exists() else shorter_run(cfg)

@@ -352,3 +352,29 @@ def test_one_recorded_game_is_too_few_and_the_hint_says_where_more_come_from(rec
     collect.run(compose_cfg(*overrides), NullTracker())
     with pytest.raises(GuidepipeError, match="Add recorded games to collect.path"):
         preprocess.run(compose_cfg(*overrides, stage="preprocess"), NullTracker())
+
+
+def test_a_model_of_recordings_that_changed_is_trained_again_not_reused(games, recorded, compose_cfg, capsys):
+    """Checkpoints are addressed by the config alone: after a recording changed and was imported again
+    under the same name (as preprocess's message says to), train skipped, "trained on this data"."""
+    import shutil
+
+    from guidepipe.stages import preprocess, train
+
+    cfg = compose_cfg(
+        "collect=import", f"collect.path={games}", "repr=world", "model=bc", "train.epochs=1",
+        "train.progress=false", "train.threads=1", "preprocess.val_fraction=0.5", stage="train",
+    )  # fmt: skip
+    raw = collect.run(cfg, NullTracker())["path"]
+    preprocess.run(cfg, NullTracker())
+    first = train.run(cfg, NullTracker())
+    assert not first["skipped"] and train.run(cfg, NullTracker())["skipped"]
+    recorded.write_game(games, 1, recorded.success_game())  # game 01 is another game now
+    shutil.rmtree(raw)
+    collect.run(cfg, NullTracker())
+    preprocess.run(cfg, NullTracker())
+    capsys.readouterr()
+    again = train.run(cfg, NullTracker())
+    out = capsys.readouterr().out
+    assert not again["skipped"] and "training it again" in out and again["checkpoint"] == first["checkpoint"]
+    assert train.run(cfg, NullTracker())["skipped"]  # the model of the new data is reused
