@@ -27,6 +27,9 @@ REPRS = ("world", "egocentric", "pixel", "lidar")
 LEARNED_NAME = re.compile(r"bc|afbc-[1-9][0-9]*")  # guidepipe.stages.variants.with_model's names
 PLANNED_NAME = re.compile(rf"({LEARNED_NAME.pattern})\+plan")  # with lookahead (variants.PLAN_SUFFIX)
 DEVICE_RE = re.compile(r"auto|cpu|cuda(:\d+)?|mps")
+FOLDER_NAME = re.compile(
+    r"[A-Za-z0-9._+-]+"
+)  # collect.name is a folder of data/raw and a prefix of data/processed
 
 
 @dataclass(frozen=True)
@@ -164,6 +167,13 @@ RULES: tuple[Rule, ...] = (
         integer=True,
         when=lambda cfg: not _scripted(cfg),
     ),  # fmt: skip
+    Rule(
+        "collect.name",
+        lambda v, _: isinstance(v, str) and FOLDER_NAME.fullmatch(v) is not None and v not in (".", ".."),
+        "one folder name under data/raw (letters, digits, . _ + -, e.g. collect.name=recorded-20): no "
+        "slash, not empty",
+        choice=True,
+    ),
     at_least("collect.seed", 0, integer=True),
     at_least("collect.max_steps", 1, "step limit of a collected game", integer=True),
     every_entry("collect.obstacle_counts", 0, "obstacles per map; empty: collect_env.n_obstacles"),

@@ -132,6 +132,10 @@ BAD = [
     ("evaluate.suites=[-1]", "evaluate.suites=[-1]"),
     ("evaluate.seed=-1", "evaluate.seed=-1"),
     ("evaluate.gifs=-1", "evaluate.gifs=-1"),
+    ("collect.name=''", "collect.name="),  # wrote the dataset's files straight into data/raw
+    ("collect.name=../../escape", "collect.name=../../escape"),  # wrote outside data/
+    ("collect.name=a/b", "collect.name=a/b"),
+    ("collect.name=..", "collect.name=.."),
 ]
 
 
@@ -199,6 +203,7 @@ def test_good_edges_pass():
             "model.target_update=1",
             "preprocess.val_fraction=0.99",
             "collect.obstacle_counts=[]",
+            "collect.name=recorded.v2_take-3+",
         ],
     )
 

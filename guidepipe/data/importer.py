@@ -60,6 +60,7 @@ HUMAN_LABEL_ACTION = np.array([LEFT, RIGHT, DOWN, UP, STAY])  # the human's code
 # File names as any case (game_data_07.CSV, as some tools export): the number is what pairs them.
 GAME_RE = re.compile(r"game_data_(\d+)\.csv$", re.IGNORECASE)
 MAP_RE = re.compile(r"map_data_(\d+)\.csv$", re.IGNORECASE)
+EPISODE_MAX = np.iinfo(np.int32).max  # a game's number is its episode id (schema: int32)
 OFF_MAP_LEASHES = 1.2  # how far off the map (in leash lengths) a recorded player may be
 CSV_FIX = "Re-export it as comma-separated UTF-8 text with the header of the recorded format, or remove it."
 
@@ -175,6 +176,12 @@ def _numbered(directory: Path, pattern: re.Pattern, kind: str) -> dict[int, Path
                 f"{path} is not a file (a folder?); every {kind}_NN.csv must be a CSV file. Rename or remove it."
             )
         n = int(m.group(1))
+        if n > EPISODE_MAX:  # stored as an int32 episode id: a larger number would wrap onto another game's
+            raise GuidepipeError(
+                f"{path} has game number {n}, above {EPISODE_MAX}, the largest episode id the datasets hold "
+                f"(32-bit). Renumber the files of {directory} (e.g. game_data_{len(found):02d}.csv with its "
+                "map_data file)."
+            )
         if n in found:
             raise GuidepipeError(
                 f"{found[n]} and {path} both give game number {n}: the game numbers of {directory} must be "

@@ -33,7 +33,29 @@ DEFAULT_CHOICE = {
 
 
 def sections(cfg: DictConfig, names: tuple[str, ...]) -> dict[str, Any]:
-    return {name: OmegaConf.to_container(cfg[name], resolve=True) for name in names}
+    out = {name: OmegaConf.to_container(cfg[name], resolve=True) for name in names}
+    if "collect" in out and out["collect"].get("source") == "import":
+        out["collect"]["path"] = canonical_input(cfg, out["collect"]["path"])
+    return out
+
+
+def canonical_input(cfg: DictConfig, path: str) -> str:
+    """An imported folder as one string whatever its spelling (``paths.shared=/work/shared/``,
+    ``../main/../shared``, a symlink), so a spelling is not a different dataset: under paths.shared as
+    the default config spells it (``../shared/datasets/...``), else relative to paths.root when
+    inside it, else absolute. The files' own content hash (manifest ``input_hash``) says whether
+    they changed."""
+    from guidepipe.config import PathsConfig
+
+    folder = Path(os.path.realpath(resolve_input(cfg, path)))
+    for base, spelt in (
+        (resolve_input(cfg, cfg.paths.shared), PathsConfig.shared),
+        (Path(cfg.paths.root), "."),
+    ):
+        base = Path(os.path.realpath(base))
+        if folder == base or base in folder.parents:
+            return os.path.normpath(os.path.join(spelt, folder.relative_to(base).as_posix()))
+    return str(folder)
 
 
 def digest(obj: Any, n: int = 12) -> str:

@@ -149,12 +149,26 @@ def check_frames(frames: pd.DataFrame, path: str) -> None:
     check_range(frames, "robot_action", 0, 4, path)
     check_range(frames, "human_action", 0, 4, path)
     check_range(frames, "skill", -1, 127, path)
+    twice = frames.duplicated(["episode", "t"]).to_numpy()
+    if twice.any():
+        row = int(np.flatnonzero(twice)[0])
+        raise GuidepipeError(
+            f"{path}: episode {int(frames['episode'].iat[row])} has step t={int(frames['t'].iat[row])} twice "
+            f"(row {row}; {int(twice.sum())} row(s) in all): two games were written under one episode id. "
+            "The file is corrupted; delete the dataset folder and make it again."
+        )
 
 
 def check_maps(maps: pd.DataFrame, frames: pd.DataFrame, path: str) -> None:
     k = n_obstacle_slots(maps)
     check_frame(maps, map_columns(k), path)
     check_range(maps, "n_obstacles", 0, k, path)
+    twice = maps["episode"].duplicated().to_numpy()
+    if twice.any():
+        raise GuidepipeError(
+            f"{path} has more than one map for episode {int(maps['episode'].to_numpy()[twice][0])}; "
+            "an episode has one map. The file is corrupted; delete the dataset folder and make it again."
+        )
     missing = np.setdiff1d(np.unique(frames["episode"].to_numpy()), maps["episode"].to_numpy())
     if missing.size:
         raise GuidepipeError(

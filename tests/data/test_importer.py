@@ -97,6 +97,10 @@ def _break(folder: Path, case: str, header: str) -> str:
     if case == "duplicate game number":
         (folder / "game_data_1.csv").write_text(game.read_text())
         return "both give game number 1"
+    if case == "game number past int32":  # 2**32 wrapped onto game 0 and the two games merged
+        (folder / "game_data_4294967296.csv").write_text(game.read_text())
+        (folder / "map_data_4294967296.csv").write_text((folder / "map_data_01.csv").read_text())
+        return "game_data_4294967296.csv has game number 4294967296, above 2147483647"
     if case == "folder named like a game":
         (folder / "game_data_02.csv").mkdir()
         return "game_data_02.csv is not a file"
@@ -157,7 +161,7 @@ def _break(folder: Path, case: str, header: str) -> str:
 
 BROKEN = [
     "missing map file", "missing column", "semicolon-separated", "non-number", "jump", "empty game", "truncated game",
-    "duplicate game number", "folder named like a game", "player far off the map", "unreadable csv",
+    "duplicate game number", "game number past int32", "folder named like a game", "player far off the map", "unreadable csv",
     "row cut mid-row", "trailing comma on the rows", "column named twice", "NUL bytes", "NaN written out",
     "both terminal flags", "two map rows", "goal off the map", "obstacle of negative size",
     "obstacle off the map", "start inside an obstacle",
@@ -378,3 +382,17 @@ def test_a_model_of_recordings_that_changed_is_trained_again_not_reused(games, r
     out = capsys.readouterr().out
     assert not again["skipped"] and "training it again" in out and again["checkpoint"] == first["checkpoint"]
     assert train.run(cfg, NullTracker())["skipped"]  # the model of the new data is reused
+
+
+def test_another_spelling_of_the_recordings_folder_is_the_same_dataset(games, compose_cfg, tmp_path):
+    """A trailing slash or a `..` in collect.path (or paths.shared) was "a different config"."""
+    from guidepipe.stages import preprocess
+
+    first = compose_cfg("collect=import", f"collect.path={games}", "repr=world", stage="preprocess")
+    collect.run(first, NullTracker())
+    preprocess.run(first, NullTracker())
+    (tmp_path / "link").symlink_to(games)
+    for spelling in (f"{games}/", f"{games}/../{games.name}", str(tmp_path / "link"), "rec"):
+        cfg = compose_cfg("collect=import", f"collect.path={spelling}", "repr=world", stage="preprocess")
+        assert collect.run(cfg, NullTracker())["reused"]
+        assert preprocess.run(cfg, NullTracker())["reused"]

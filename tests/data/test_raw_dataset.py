@@ -89,6 +89,21 @@ def test_out_of_range_action(written):
         read_raw(target)
 
 
+def test_two_games_under_one_episode_id_are_refused(written, make_maps):
+    """A dataset written by another tool with two games merged under one id (an import once wrapped
+    game numbers past int32 so): preprocess failed later on an array shape naming no file."""
+    target, frames = written
+    merged = frames.assign(episode=np.int32(0))
+    merged.to_parquet(target / "frames.parquet", index=False)
+    with pytest.raises(GuidepipeError, match=r"frames.parquet: episode 0 has step t=0 twice"):
+        read_raw(target)
+    frames.to_parquet(target / "frames.parquet", index=False)
+    maps = make_maps(2).assign(episode=np.int32(1))
+    maps.to_parquet(target / "maps.parquet", index=False)
+    with pytest.raises(GuidepipeError, match="more than one map for episode 1"):
+        read_raw(target)
+
+
 def test_changed_file_fails_the_content_hash(written, make_frames):
     target, frames = written
     frames.assign(reward=np.float32(0.5)).to_parquet(target / "frames.parquet", index=False)
