@@ -74,8 +74,10 @@ class PlanConfig:
 class AgentConfig:
     """Which agents play in ``evaluate``: names from baseline, oracle, bc, afbc, or checkpoint paths."""
 
-    name: str = "baseline"
-    agents: list[str] = field(default_factory=lambda: ["baseline"])
+    name: str = "default"
+    agents: list[str] = field(
+        default_factory=lambda: ["baseline", "oracle", "bc", "afbc-128", "afbc-256", "afbc-512"]
+    )
     checkpoints: dict[str, str] = field(default_factory=dict)
     greedy: bool = False
     temperature: float = 0.5  # sampling from pi^(1/T): below 1 sharpens the policy (not used when greedy)
@@ -96,17 +98,25 @@ class SkillConfig:
     carrot_ahead: float = 8.0  # carrot distance beyond the leash length (larger: corner cutting)
 
 
+# conf/collect/scripted.yaml's mixture (tests/test_configs.py keeps the schema's defaults equal to conf/'s).
+SKILL_MIXTURE = (
+    SkillConfig("expert", 0.5, 0.006, 8, 0.01, 8.0, 8.0),
+    SkillConfig("average", 0.35, 0.01, 10, 0.04, 5.0, 12.0),
+    SkillConfig("novice", 0.15, 0.015, 12, 0.08, 2.0, 20.0),
+)
+
+
 @dataclass
 class CollectConfig:
     source: str = "scripted"  # scripted | import
     name: str = "scripted"
-    games: int = 100
+    games: int = 200
     seed: int = 0
     path: str = ""  # import: folder with map_data_NN.csv / game_data_NN.csv
     # Empty: every game has collect_env.n_obstacles obstacles; else games split evenly over these counts.
     obstacle_counts: list[int] = field(default_factory=list)
     max_steps: int = 1000  # scripted: step limit of a collected game (the recordings run up to ~700 frames)
-    skills: list[SkillConfig] = field(default_factory=lambda: [SkillConfig()])
+    skills: list[SkillConfig] = field(default_factory=lambda: list(SKILL_MIXTURE))
 
 
 @dataclass

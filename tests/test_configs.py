@@ -5,6 +5,7 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
+from omegaconf import OmegaConf
 
 from guidepipe.config import register_configs
 
@@ -83,6 +84,20 @@ def test_the_top_level_seed_seeds_collect_preprocess_and_train():
     assert compose_stage("all", ["seed=5", "collect.seed=7"]).collect.seed == 7
     default = compose_stage("all", [])
     assert (default.collect.seed, default.preprocess.seed, default.train.seed) == (0, 0, 0)
+
+
+def test_the_typed_schema_defaults_are_the_configs_defaults():
+    """Code that builds a config from the dataclasses (OmegaConf.structured(GuidepipeConfig)) gets
+    what `guidepipe all` composes: it got 100 scripted games of one skill and only the baseline."""
+    from guidepipe.cli import compose as compose_stage
+    from guidepipe.config import GuidepipeConfig
+    from guidepipe.data.keys import _flat
+
+    composed = _flat(OmegaConf.to_container(compose_stage("all", []), resolve=True), "")
+    schema = _flat(OmegaConf.to_container(OmegaConf.structured(GuidepipeConfig), resolve=False), "")
+    differ = {k for k in composed.keys() | schema.keys() if composed.get(k, "-") != schema.get(k, "-")}
+    # the stage is the command's; the route hint is conf/repr/lidar.yaml's, off for the other reprs
+    assert differ == {"stage", "repr.route"}
 
 
 def test_hydra_alone_composes_the_configs_without_importing_guidepipe(tmp_path):
