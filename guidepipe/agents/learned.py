@@ -103,7 +103,16 @@ class LearnedAgent:
     @torch.no_grad()
     def probabilities(self, state: State) -> np.ndarray:
         """pi(.|s) for every game of the batch, (B, 5), given the positions seen at earlier steps."""
-        features = self.representation(state, self.past.get(state) if self.past.history else None)
+        past = self.past.get(state) if self.past.history else None
+        live = ~np.asarray(state.done, dtype=bool)
+        if live.all():
+            features = self.representation(state, past)
+        else:  # a finished game's move is ignored: no features for it (about half a suite's rows)
+            rep = self.representation
+            features = np.zeros((state.batch_size, *rep.shape), dtype=rep.dtype)
+            if live.any():
+                features[live] = rep(state.take(live), None if past is None else past[live])
+        # the network still sees the whole batch: the same shapes give the live rows the same numbers
         obs = torch.from_numpy(np.ascontiguousarray(features)).to(self.device)
         return torch.softmax(self.policy(obs), dim=1).cpu().numpy().astype(np.float64)
 

@@ -35,7 +35,6 @@ model of the human, ``human_params`` (evaluate passes the env's own; docs/result
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import fields
 
 import numpy as np
 
@@ -61,7 +60,7 @@ SETBACK = 50.0
 
 def take(state: State, rows: np.ndarray) -> State:
     """The games ``rows`` of ``state`` (rows may repeat)."""
-    return type(state)(**{f.name: getattr(state, f.name)[rows] for f in fields(state)})
+    return state.take(rows)
 
 
 class SharedDraws:

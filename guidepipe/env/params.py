@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -82,3 +82,7 @@ class State:
     @property
     def batch_size(self) -> int:
         return self.robot.shape[0]
+
+    def take(self, rows: np.ndarray) -> State:
+        """The games ``rows`` (indices, which may repeat, or a boolean mask)."""
+        return State(**{f.name: getattr(self, f.name)[rows] for f in fields(self)})

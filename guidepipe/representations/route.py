@@ -17,6 +17,7 @@ hit gives exactly the features a fresh plan gives.
 from __future__ import annotations
 
 from collections import OrderedDict
+from dataclasses import replace
 
 import numpy as np
 
@@ -29,8 +30,16 @@ AHEAD = 8.0  # the scripted expert's carrot distance beyond the leash
 MAP_CACHE = 1024  # single-map fields kept (about 1 MB each on the paper's 400 x 300 map)
 BATCH_CACHE = 4  # combined fields of recent batches (one per evaluation suite)
 
+CARROT_CACHE = 200_000  # carrots kept by (map, human position); about 30 MB when full
+
 _maps: OrderedDict[bytes, planning.FieldBatch] = OrderedDict()
 _batches: OrderedDict[bytes, tuple[planning.FieldBatch, dict[bytes, int]]] = OrderedDict()
+# A carrot depends on the map and the human's spot only, and the human stands still while the leash
+# is slack and walks the same spots in every agent's game of a suite: 70% of an evaluation's hints
+# repeat one already computed. Keys are (map id, x, y); map ids name (params, map row) pairs.
+_map_ids: dict[bytes, int] = {}
+_unique_rows: OrderedDict[bytes, tuple[np.ndarray, np.ndarray]] = OrderedDict()
+_carrots: dict[tuple[int, float, float], tuple[float, float]] = {}
 
 
 def _lru_put(cache: OrderedDict, key: bytes, value, limit: int) -> None:
@@ -47,8 +56,12 @@ def _map_keys(params: EnvParams, state: State) -> tuple[np.ndarray, np.ndarray]:
     rows = np.concatenate(
         [np.asarray(state.goal, dtype=np.float64), rects.reshape(len(mask), -1), mask], axis=1
     )
-    unique, inverse = np.unique(rows, axis=0, return_inverse=True)
-    return unique, inverse.reshape(-1)
+    key = rows.tobytes()  # an evaluation asks for the same games step after step: sort them once
+    if key not in _unique_rows:
+        unique, inverse = np.unique(rows, axis=0, return_inverse=True)
+        _lru_put(_unique_rows, key, (unique, inverse.reshape(-1)), BATCH_CACHE)
+    _unique_rows.move_to_end(key)
+    return _unique_rows[key]
 
 
 def _plan(params: EnvParams, goal: np.ndarray, rects: np.ndarray) -> planning.FieldBatch:
@@ -125,23 +138,52 @@ def route_hint(params: EnvParams, state: State) -> np.ndarray:
     """(B, 4) float32: ``(carrot - robot) / leash`` and ``(carrot - human) / leash``."""
     human = np.asarray(state.human, dtype=np.float64)
     robot = np.asarray(state.robot, dtype=np.float64)
-    fields = fields_for(params, state)
-    carrot = planning.carrot(
-        params,
-        fields,
-        human,
-        np.asarray(state.goal, dtype=np.float64),
-        np.asarray(state.obstacles, dtype=np.float64),
-        np.asarray(state.obstacle_mask, dtype=bool),
-        AHEAD,
-        params.radius,
-    )
+    carrot = _carrots_of(params, state, human)
     # Off the field (a player left the map in a recording): aim at the goal centre.
     carrot = np.where(np.isfinite(carrot), carrot, np.asarray(state.goal, dtype=np.float64))
     out = np.concatenate([carrot - robot, carrot - human], axis=1) / params.leash
     return out.astype(np.float32)
 
 
+def _carrots_of(params: EnvParams, state: State, human: np.ndarray) -> np.ndarray:
+    """(B, 2) each game's carrot: from the cache where this map and spot were planned before, else
+    planned for the games that need it (a game's carrot does not depend on the rest of the batch)."""
+    unique, inverse = _map_keys(params, state)
+    params_key = repr(params).encode()
+    ids = [_map_ids.setdefault(params_key + row.tobytes(), len(_map_ids)) for row in unique]
+    keys = list(
+        zip(np.asarray(ids)[inverse].tolist(), human[:, 0].tolist(), human[:, 1].tolist(), strict=True)
+    )
+    found = [_carrots.get(key) for key in keys]
+    missing = np.array([i for i, c in enumerate(found) if c is None], dtype=np.int64)
+    out = np.empty((len(keys), 2))
+    if len(missing) < len(keys):
+        hit = np.array([i for i, c in enumerate(found) if c is not None], dtype=np.int64)
+        out[hit] = [found[i] for i in hit]
+    if len(missing):
+        part = state.take(missing)
+        whole = fields_for(params, state)  # the batch's fields (cached per suite), then its missing games
+        per_game = {k: getattr(whole, k)[missing] for k in ("x0", "y0", "nx", "ny", "offset")}
+        planned = planning.carrot(
+            params,
+            replace(whole, **per_game),
+            human[missing],
+            np.asarray(part.goal, dtype=np.float64),
+            np.asarray(part.obstacles, dtype=np.float64),
+            np.asarray(part.obstacle_mask, dtype=bool),
+            AHEAD,
+            params.radius,
+        )
+        out[missing] = planned
+        if len(_carrots) + len(missing) > CARROT_CACHE:
+            _carrots.clear()
+        _carrots.update(zip((keys[i] for i in missing), map(tuple, planned.tolist()), strict=True))
+    return out
+
+
 def clear_cache() -> None:
     _maps.clear()
     _batches.clear()
+    _map_ids.clear()
+    _carrots.clear()
+    _unique_rows.clear()

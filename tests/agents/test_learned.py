@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -48,3 +49,31 @@ def test_the_python_defaults_play_as_evaluate_does():
     for signature in (inspect.signature(LearnedAgent), inspect.signature(LearnedAgent.from_checkpoint)):
         assert signature.parameters["greedy"].default is yaml.greedy is AgentConfig.greedy
         assert signature.parameters["temperature"].default == yaml.temperature == AgentConfig.temperature
+
+
+@pytest.mark.parametrize("history", [0, 2])
+def test_finished_games_get_no_features_and_the_live_ones_the_same_numbers(history, monkeypatch):
+    """Features are computed for live games only (a suite's last steps are mostly finished games);
+    the network still sees the whole batch, so a live game's probabilities do not change."""
+    import torch
+
+    from guidepipe.representations.sampling import random_states
+
+    params = EnvParams()
+    rep = build(ReprConfig(name="lidar", route=True, history=history), params)
+    torch.manual_seed(0)
+    agent = LearnedAgent(make_policy(rep.shape, [32]), rep)
+    states = random_states(params, 16, n_obstacles=3, seed=1)
+    agent.reset(states)
+    running = agent.probabilities(states)
+    done = np.arange(16) % 3 == 0
+    features, sizes = type(rep).__call__, []
+
+    def counted(self, state, past=None):
+        sizes.append(state.batch_size)
+        return features(self, state, past)
+
+    monkeypatch.setattr(type(rep), "__call__", counted)
+    some_done = agent.probabilities(replace(states, done=done))
+    assert sizes == [int((~done).sum())]
+    np.testing.assert_array_equal(some_done[~done], running[~done])

@@ -1,5 +1,7 @@
 """The route hint: the carrot on the map's shortest clear path, per map, cached, mirror-consistent."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from test_symmetry import _mirror
@@ -41,13 +43,31 @@ def test_a_batch_of_maps_gives_each_game_its_own_route_and_the_cache_changes_not
     states = random_states(PARAMS, 40, n_obstacles=3, seed=2)
     route.clear_cache()
     batch = route.route_hint(PARAMS, states)
-    one_by_one = np.concatenate(
-        [route.route_hint(PARAMS, states_from_arrays(*(np.asarray(getattr(states, f))[i : i + 1]
-         for f in ("robot", "human", "goal", "obstacles", "obstacle_mask")))) for i in range(40)]
-    )  # fmt: skip
-    np.testing.assert_array_equal(batch, one_by_one)
+
+    def alone(i):
+        route.clear_cache()  # planned afresh, not served from the batch's carrots
+        return route.route_hint(PARAMS, states.take(np.array([i])))
+
+    np.testing.assert_array_equal(batch, np.concatenate([alone(i) for i in range(40)]))
     route.clear_cache()
     np.testing.assert_array_equal(route.route_hint(PARAMS, states), batch)
+
+
+def test_carrots_served_from_the_cache_beside_new_ones_are_the_planned_ones():
+    """The hint caches each carrot by map and human spot: a batch that mixes spots seen before and new
+    ones (the robot elsewhere) gives what planning it afresh gives."""
+    states = random_states(PARAMS, 30, n_obstacles=3, seed=4)
+    moved = replace(
+        states,
+        robot=states.robot + 3.0,
+        human=np.where(np.arange(30)[:, None] % 2, states.human + 2.0, states.human),
+    )
+    route.clear_cache()
+    route.route_hint(PARAMS, states)
+    mixed = route.route_hint(PARAMS, moved)
+    assert len(route._carrots) == 30 + 15
+    route.clear_cache()
+    np.testing.assert_array_equal(mixed, route.route_hint(PARAMS, moved))
 
 
 def test_a_subset_of_a_cached_batch_is_served_from_it_with_the_same_fields():
