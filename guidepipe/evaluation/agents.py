@@ -110,6 +110,13 @@ def _learned_agent(cfg: DictConfig, params: EnvParams, base: str, planned: bool)
         seed=cfg.evaluate.seed,
     )
     agent.name = base
+    if base not in cfg.agent.checkpoints:  # found by this config: was it trained on today's data?
+        from guidepipe.stages.train import data_changed
+        from guidepipe.stages.variants import with_model
+
+        changed = data_changed(with_model(cfg, base), path)
+        if changed:
+            print(f"note: {changed}; played as it is (train it again with: {_train_command(cfg, base)}).")
     return _with_lookahead(agent, cfg, params) if planned else agent
 
 

@@ -98,7 +98,7 @@ def _skip(cfg: DictConfig, tracker, stable: Path) -> dict:
     return {**summary, "checkpoint": str(stable / "best.pt"), "skipped": True}
 
 
-def _data_changed(cfg: DictConfig, best: Path) -> str | None:
+def data_changed(cfg: DictConfig, best: Path) -> str | None:
     """Why ``best`` was trained on other data than the config's processed dataset holds now, or None.
 
     The checkpoint's address hashes the config only; an import whose recordings changed is collected
@@ -190,7 +190,7 @@ def run(cfg: DictConfig, tracker) -> dict:
     stable = checkpoint_dir(cfg)
     force = bool(cfg.train.get("force", False))
     if (stable / "best.pt").exists() and not force and not cfg.train.resume and _loads(stable / "best.pt"):
-        changed = _data_changed(cfg, stable / "best.pt")
+        changed = data_changed(cfg, stable / "best.pt")
         if changed is None:
             return _skip(cfg, tracker, stable)
         print(f"note: {changed}; training it again.")

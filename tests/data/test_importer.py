@@ -384,6 +384,34 @@ def test_a_model_of_recordings_that_changed_is_trained_again_not_reused(games, r
     assert train.run(cfg, NullTracker())["skipped"]  # the model of the new data is reused
 
 
+def test_evaluate_notes_a_checkpoint_trained_before_the_recordings_changed(
+    games, recorded, compose_cfg, capsys
+):
+    import shutil
+
+    from guidepipe.config import env_params
+    from guidepipe.evaluation.agents import build_agents
+    from guidepipe.stages import preprocess, train
+
+    over = ("collect=import", f"collect.path={games}", "repr=world", "model=bc", "train.epochs=1",
+            "train.progress=false", "train.threads=1", "preprocess.val_fraction=0.5", "agent.agents=[bc]")  # fmt: skip
+    cfg = compose_cfg(*over, stage="evaluate")
+    raw = collect.run(cfg, NullTracker())["path"]
+    preprocess.run(cfg, NullTracker())
+    train.run(cfg, NullTracker())
+    capsys.readouterr()
+    build_agents(cfg, env_params(cfg.env, cfg.human))
+    assert "note:" not in capsys.readouterr().out
+    recorded.write_game(games, 1, recorded.success_game())
+    shutil.rmtree(raw)
+    collect.run(cfg, NullTracker())
+    preprocess.run(cfg, NullTracker())
+    capsys.readouterr()
+    assert "bc" in build_agents(cfg, env_params(cfg.env, cfg.human))
+    out = capsys.readouterr().out
+    assert "the raw data now has" in out and "guidepipe train model=bc" in out
+
+
 def test_another_spelling_of_the_recordings_folder_is_the_same_dataset(games, compose_cfg, tmp_path):
     """A trailing slash or a `..` in collect.path (or paths.shared) was "a different config"."""
     from guidepipe.stages import preprocess
