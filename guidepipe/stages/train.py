@@ -98,16 +98,22 @@ def _skip(cfg: DictConfig, tracker, stable: Path) -> dict:
     return {**summary, "checkpoint": str(stable / "best.pt"), "skipped": True}
 
 
-def data_changed(cfg: DictConfig, best: Path) -> str | None:
-    """Why ``best`` was trained on other data than the config's processed dataset holds now, or None.
+def data_changed(cfg: DictConfig, checkpoint: Path) -> str | None:
+    """Why ``checkpoint`` was trained on other data than the config's processed dataset holds now, or None.
 
     The checkpoint's address hashes the config only; an import whose recordings changed is collected
     and preprocessed again under the same names, so the raw content hash it was trained on decides.
     A checkpoint that predates the record (no hash) is taken as it is."""
     from guidepipe.algos.checkpoint import load_checkpoint
     from guidepipe.data.keys import processed_dir
+    from guidepipe.errors import GuidepipeError
 
-    trained_on = load_checkpoint(best).get("dataset", {}).get("source_hash")
+    try:
+        trained_on = (
+            load_checkpoint(checkpoint).get("dataset", {}).get("source_hash") if checkpoint.exists() else None
+        )
+    except GuidepipeError:
+        return None  # unreadable: _loads replaces it, resume refuses it
     meta_path = processed_dir(cfg) / "meta.json"
     if not trained_on or not meta_path.is_file():
         return None  # no record, or no data to train on (load_processed says so)
@@ -115,7 +121,7 @@ def data_changed(cfg: DictConfig, best: Path) -> str | None:
     if now is None or now == trained_on:
         return None
     return (
-        f"{best} was trained on {meta_path.parent.name} when its raw data had content hash {trained_on}; "
+        f"{checkpoint} was trained on {meta_path.parent.name} when its raw data had content hash {trained_on}; "
         f"the raw data now has {now} (collected again)"
     )
 
@@ -189,12 +195,16 @@ def run(cfg: DictConfig, tracker) -> dict:
 
     stable = checkpoint_dir(cfg)
     force = bool(cfg.train.get("force", False))
-    if (stable / "best.pt").exists() and not force and not cfg.train.resume and _loads(stable / "best.pt"):
-        changed = data_changed(cfg, stable / "best.pt")
-        if changed is None:
-            return _skip(cfg, tracker, stable)
+    usable = (stable / "best.pt").exists() and not force and _loads(stable / "best.pt")
+    taken = (
+        ("best.pt", "last.pt") if cfg.train.resume else ("best.pt",)
+    )  # what this run would continue or reuse
+    changed = None if force else next(filter(None, (data_changed(cfg, stable / f) for f in taken)), None)
+    if changed:
         print(f"note: {changed}; training it again.")
-        force = True  # neither last.pt nor a shorter run of the old data is continued
+        force = True  # nothing of the old data is continued: not last.pt (train.resume), not a shorter run
+    elif usable and not cfg.train.resume:
+        return _skip(cfg, tracker, stable)
     dataset = load_processed(cfg)
     run_dir = _run_dir(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -260,6 +270,8 @@ def _fit(cfg, dataset, run_dir: Path, stable: Path, resolved: dict, tracker, for
     }
     trainer = Trainer(TrainData.from_processed(dataset), cfg.model, cfg.train, cfg.collect_env.gamma, meta)
     shorter = None if force or (stable / "last.pt").exists() else shorter_run(cfg)
+    if shorter is not None and data_changed(cfg, shorter):
+        shorter = None  # a shorter run of the data before it changed is not continued
     if cfg.train.resume and shorter is not None:
         # No schedule depends on the epoch count, so E epochs and then more equal a fresh longer run.
         trainer.resume(shorter)

@@ -358,21 +358,30 @@ def test_one_recorded_game_is_too_few_and_the_hint_says_where_more_come_from(rec
         preprocess.run(compose_cfg(*overrides, stage="preprocess"), NullTracker())
 
 
-def test_a_model_of_recordings_that_changed_is_trained_again_not_reused(games, recorded, compose_cfg, capsys):
+@pytest.mark.parametrize("resume", [False, True])
+def test_a_model_of_recordings_that_changed_is_trained_again_not_reused(
+    games, recorded, compose_cfg, capsys, resume
+):
     """Checkpoints are addressed by the config alone: after a recording changed and was imported again
-    under the same name (as preprocess's message says to), train skipped, "trained on this data"."""
+    under the same name (as preprocess's message says to), train skipped, "trained on this data"; with
+    train.resume=true it continued the old data's last.pt and stamped it with the new data's hash."""
     import shutil
 
+    import torch
+
+    from guidepipe.algos.checkpoint import load_checkpoint
     from guidepipe.stages import preprocess, train
 
     cfg = compose_cfg(
         "collect=import", f"collect.path={games}", "repr=world", "model=bc", "train.epochs=1",
-        "train.progress=false", "train.threads=1", "preprocess.val_fraction=0.5", stage="train",
+        "train.progress=false", "train.threads=1", "preprocess.val_fraction=0.5",
+        f"train.resume={str(resume).lower()}", stage="train",
     )  # fmt: skip
     raw = collect.run(cfg, NullTracker())["path"]
     preprocess.run(cfg, NullTracker())
     first = train.run(cfg, NullTracker())
-    assert not first["skipped"] and train.run(cfg, NullTracker())["skipped"]
+    old_weights = load_checkpoint(first["checkpoint"])["policy"]
+    assert not first["skipped"] and train.run(cfg, NullTracker())["skipped"] is not resume
     recorded.write_game(games, 1, recorded.success_game())  # game 01 is another game now
     shutil.rmtree(raw)
     collect.run(cfg, NullTracker())
@@ -381,7 +390,9 @@ def test_a_model_of_recordings_that_changed_is_trained_again_not_reused(games, r
     again = train.run(cfg, NullTracker())
     out = capsys.readouterr().out
     assert not again["skipped"] and "training it again" in out and again["checkpoint"] == first["checkpoint"]
-    assert train.run(cfg, NullTracker())["skipped"]  # the model of the new data is reused
+    new_weights = load_checkpoint(again["checkpoint"])["policy"]
+    assert any(not torch.equal(old_weights[k], new_weights[k]) for k in old_weights)
+    assert train.data_changed(cfg, Path(again["checkpoint"])) is None
 
 
 def test_evaluate_notes_a_checkpoint_trained_before_the_recordings_changed(
