@@ -13,9 +13,10 @@ last k moves (``repr.history``), remembered by the env across steps; ``repr_opti
 ``repr.*`` options (``{"route": False, "n_rays": 90}``) over those of ``conf/repr/<name>.yaml``, so
 ``repr="lidar"`` is the pipeline's lidar, route hint included. ``checkpoint=path/to/best.pt`` gives exactly
 the features that checkpoint was trained on (its representation, options and training goal radius),
-so a trained policy can be played in the env. The observation Box is the features' range over every
-state of the env's map (``Representation.bounds``): lidar rays and world positions in [0, 1], pixels
-0..255, the route hint within the map's size in leashes.
+so a trained policy can be played in the env. The observation Box is the features' range over the
+env's states on the maps it draws (``Representation.bounds``): lidar rays in [0, 1], world positions
+in [0, 1] but for a step past the border, pixels 0..255, the route hint within the map's size in
+leashes; a map given to ``reset`` with obstacles off the map can leave it.
 This module is the shell around the pure simulator: it is the only file of ``env/`` that imports
 gymnasium or other parts of the package (lazily, so the simulator stays import-light).
 """
@@ -110,8 +111,8 @@ def _preset_options(name: str) -> dict:
     return {k: v for k, v in preset.items() if k not in ("name", "history")}
 
 
-def _observation_space(rep) -> spaces.Box:
-    low, high = rep.bounds()  # the features' range over every state of the map
+def _observation_space(rep, params: EnvParams) -> spaces.Box:
+    low, high = rep.bounds(params.step_size, params.obstacle_max)  # the range over this env's states
     return spaces.Box(low=low, high=high, dtype=np.dtype(rep.dtype))
 
 
@@ -159,7 +160,7 @@ class GuideLeashEnv(gymnasium.Env):
         from guidepipe.representations.history import PastPositions
 
         self.past = PastPositions(self.representation.options.history)
-        self.observation_space = _observation_space(self.representation)
+        self.observation_space = _observation_space(self.representation, self.params)
         self.action_space = spaces.Discrete(N_ACTIONS)
         self.state: State | None = None
 

@@ -89,6 +89,23 @@ class Options:
 
 
 @dataclass(frozen=True)
+class Reach:
+    """How far a state's positions reach (``Representation.bounds``): the map ``span`` (width,
+    height), a player's ``step``, the largest obstacle ``side`` per axis, and the ``size`` (width,
+    height) the features divide positions by."""
+
+    span: np.ndarray
+    step: float
+    side: np.ndarray
+    size: np.ndarray
+
+    @property
+    def player(self) -> np.ndarray:
+        """The farthest a player's coordinate gets from the map's origin: a step past its border."""
+        return self.span + self.step
+
+
+@dataclass(frozen=True)
 class Geometry:
     """The env geometry a representation depends on, taken from EnvParams when it is built."""
 
@@ -144,29 +161,37 @@ class Representation:
         """Features of the current frame, ``(B, *frame_shape())``."""
         raise NotImplementedError
 
-    def frame_bounds(self, span: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Lowest and highest value of each frame feature, flat, for every state on a map of size
-        ``span``: goal and obstacles inside it, the players at most ``step_size`` outside (the human's
-        colliding step into the border ends a game there)."""
+    def frame_bounds(self, reach: Reach) -> tuple[np.ndarray, np.ndarray]:
+        """Lowest and highest value of each frame feature, flat, over the states ``reach`` allows."""
         raise NotImplementedError
 
-    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(low, high)`` of the features, shape ``self.shape``, over every state of the geometry's
-        map: gymnasium's observation Box (a checkpoint plays only on its own map size, ``from_meta``).
-        Conservative where the exact extreme depends on the dynamics (the leash's tension)."""
+    def bounds(self, step: float | None = None, side: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``(low, high)`` of the features, shape ``self.shape``: gymnasium's observation Box. They
+        hold for every state of the geometry's map (a checkpoint plays only on its own map size,
+        ``from_meta``) whose goal and obstacle corners lie on it, whose obstacle sides are at most
+        ``side`` (default: the map's size; the env's ``obstacle_max`` may exceed it) and whose players
+        move ``step`` per move (default: the geometry's), the human at most one step off the map
+        (its colliding step into the border ends a game there). Conservative where the extreme
+        depends on the dynamics (the leash's tension)."""
         g, o = self.geometry, self.options
         span = np.array([g.width, g.height])
-        low, high = self.frame_bounds(span)
+        reach = Reach(
+            span=span,
+            step=g.step_size if step is None else float(step),
+            side=span if side is None else np.full(2, float(side)),
+            size=span,
+        )
+        low, high = self.frame_bounds(reach)
         lows, highs = [np.ravel(low)], [np.ravel(high)]
         appended = []
         if o.human_clearance:
             appended.append((np.zeros(CLEARANCE_FEATURES), np.ones(CLEARANCE_FEATURES)))
         if o.route:  # the carrot is a point of the map; a player is at most a step off it
-            reach = np.tile(span + g.step_size, 2) / g.leash
-            appended.append((-reach, reach))
-        if o.history:  # no move is longer than the map
-            reach = np.tile(span, o.history) / g.step_size
-            appended.append((-reach, reach))
+            offset = np.tile(span + reach.step, 2) / g.leash
+            appended.append((-offset, offset))
+        if o.history:  # the human moves one step at most
+            offset = np.full(2 * o.history, reach.step / g.step_size)
+            appended.append((-offset, offset))
         for lo, hi in appended:
             lows.append(lo)
             highs.append(hi)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from guidepipe.env.params import State
-from guidepipe.representations.base import Representation, pack_obstacles
+from guidepipe.representations.base import Reach, Representation, pack_obstacles
 
 
 class Egocentric(Representation):
@@ -28,14 +28,13 @@ class Egocentric(Representation):
     def frame_shape(self) -> tuple[int, ...]:
         return (5 + 5 * self.options.max_obstacles,)
 
-    def frame_bounds(self, span: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        g, k = self.geometry, self.options.max_obstacles
-        size = np.array([g.width, g.height])
-        scale = (span + g.step_size) / size  # any offset from a player: a player may be a step off the map
-        offset = np.tile(scale, 2)  # human - robot, goal - robot
-        slot_low = np.tile(np.concatenate([-scale, [0.0, 0.0]]), k)  # centre - robot, half w, half h
-        slot_high = np.tile(np.concatenate([scale, span / size / 2]), k)
-        tension = np.hypot(*(span + 2 * g.step_size)) / g.leash  # the leash keeps it near 1: conservative
+    def frame_bounds(self, reach: Reach) -> tuple[np.ndarray, np.ndarray]:
+        k, size = self.options.max_obstacles, reach.size
+        offset = np.tile(reach.player / size, 2)  # human - robot, goal - robot
+        centre = (reach.player + reach.side / 2) / size  # an obstacle's centre - robot
+        slot_low = np.tile(np.concatenate([-centre, [0.0, 0.0]]), k)
+        slot_high = np.tile(np.concatenate([centre, reach.side / 2 / size]), k)
+        tension = np.hypot(*(reach.player + reach.step)) / self.geometry.leash  # the leash keeps it near 1
         low = np.concatenate([-offset, slot_low, np.zeros(k), [0.0]])
         high = np.concatenate([offset, slot_high, np.ones(k), [tension]])
         return low, high

@@ -36,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 
 from guidepipe.env.params import State
-from guidepipe.representations.base import Representation
+from guidepipe.representations.base import Reach, Representation
 
 INF = np.float32(np.inf)
 CHUNK = 1024  # states per pass: big enough to amortise numpy calls, small enough to stay in cache
@@ -77,10 +77,9 @@ class Lidar(Representation):
     def frame_shape(self) -> tuple[int, ...]:
         return (3 * self.options.n_rays + 2,)
 
-    def frame_bounds(self, span: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        g, n = self.geometry, self.options.n_rays
-        scale = (span + g.step_size) / (g.width, g.height)  # goal - robot
-        return np.concatenate([np.zeros(3 * n), -scale]), np.concatenate([np.ones(3 * n), scale])
+    def frame_bounds(self, reach: Reach) -> tuple[np.ndarray, np.ndarray]:
+        n, offset = self.options.n_rays, reach.player / reach.size  # rays in [0, 1]; goal - robot
+        return np.concatenate([np.zeros(3 * n), -offset]), np.concatenate([np.ones(3 * n), offset])
 
     def frame_features(self, state: State) -> np.ndarray:
         robot = np.asarray(state.robot, dtype=np.float64)

@@ -11,7 +11,7 @@ import numpy as np
 
 from guidepipe.env.params import State
 from guidepipe.env.render import PALETTE, render_labels
-from guidepipe.representations.base import Representation
+from guidepipe.representations.base import Reach, Representation
 
 
 class Pixel(Representation):
@@ -27,7 +27,7 @@ class Pixel(Representation):
     def frame_shape(self) -> tuple[int, ...]:
         return (3, self.options.pixel_height, self.options.pixel_width)
 
-    def frame_bounds(self, span: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def frame_bounds(self, reach: Reach) -> tuple[np.ndarray, np.ndarray]:
         size = int(np.prod(self.frame_shape()))
         return np.zeros(size), np.full(size, 255)
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from guidepipe.env.params import State
-from guidepipe.representations.base import Representation, pack_obstacles
+from guidepipe.representations.base import Reach, Representation, pack_obstacles
 
 
 class World(Representation):
@@ -24,13 +24,12 @@ class World(Representation):
     def frame_shape(self) -> tuple[int, ...]:
         return (6 + 5 * self.options.max_obstacles,)
 
-    def frame_bounds(self, span: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        g, k = self.geometry, self.options.max_obstacles
-        size = np.array([g.width, g.height])
-        players_low, players_high = np.tile(-g.step_size / size, 2), np.tile((span + g.step_size) / size, 2)
-        goal_and_slots = np.tile(span / size, 1 + 2 * k)  # goal, then each slot's corner and size
+    def frame_bounds(self, reach: Reach) -> tuple[np.ndarray, np.ndarray]:
+        k, size = self.options.max_obstacles, reach.size
+        players_low, players_high = np.tile(-reach.step / size, 2), np.tile(reach.player / size, 2)
+        slot = np.concatenate([reach.span / size, reach.side / size])  # corner, then width and height
         low = np.concatenate([players_low, np.zeros(2 + 5 * k)])
-        high = np.concatenate([players_high, goal_and_slots, np.ones(k)])
+        high = np.concatenate([players_high, reach.span / size, np.tile(slot, k), np.ones(k)])
         return low, high
 
     def frame_features(self, state: State) -> np.ndarray:

@@ -161,6 +161,15 @@ def test_observations_stay_in_the_bounded_box_through_random_games(name, options
     assert collisions >= 10 and outside == 0
 
 
+@pytest.mark.parametrize("name", ["world", "egocentric"])
+def test_obstacles_longer_than_the_map_is_high_stay_in_the_box(name):
+    """maps.sample_map keeps an obstacle's corner on the map but its side may pass the border when
+    obstacle_max exceeds the map's height: the Box took sides up to the map's size."""
+    env = GuideLeashEnv(repr=name, height=80, obstacle_max=100)
+    inside = [env.observation_space.contains(env.reset(seed=s)[0]) for s in range(20)]
+    assert all(inside)
+
+
 def test_observation_is_the_representation_of_the_state():
     env = GuideLeashEnv(repr="egocentric")
     obs, _ = env.reset(seed=2)
