@@ -179,8 +179,7 @@ def _numbered(directory: Path, pattern: re.Pattern, kind: str) -> dict[int, Path
         if n > EPISODE_MAX:  # stored as an int32 episode id: a larger number would wrap onto another game's
             raise GuidepipeError(
                 f"{path} has game number {n}, above {EPISODE_MAX}, the largest episode id the datasets hold "
-                f"(32-bit). Renumber the files of {directory} (e.g. game_data_{len(found):02d}.csv with its "
-                "map_data file)."
+                f"(32-bit). Renumber it and its map_data file to a number no other game of {directory} has."
             )
         if n in found:
             raise GuidepipeError(

@@ -40,22 +40,18 @@ def sections(cfg: DictConfig, names: tuple[str, ...]) -> dict[str, Any]:
 
 
 def canonical_input(cfg: DictConfig, path: str) -> str:
-    """An imported folder as one string whatever its spelling (``paths.shared=/work/shared/``,
-    ``../main/../shared``, a symlink), so a spelling is not a different dataset: under paths.shared as
-    the default config spells it (``../shared/datasets/...``), else relative to paths.root when
-    inside it, else absolute. The files' own content hash (manifest ``input_hash``) says whether
-    they changed."""
+    """An imported folder under paths.shared as the default config spells it (``../shared/datasets/
+    ...``), whatever the spelling of paths.shared (``/work/shared/``, ``../main/../shared``, a
+    symlink); any other folder as given, ``.`` and ``..`` folded (relative paths stay relative, so
+    an address does not depend on the checkout's location). The files' own content hash (manifest
+    ``input_hash``) says whether they changed."""
     from guidepipe.config import PathsConfig
 
     folder = Path(os.path.realpath(resolve_input(cfg, path)))
-    for base, spelt in (
-        (resolve_input(cfg, cfg.paths.shared), PathsConfig.shared),
-        (Path(cfg.paths.root), "."),
-    ):
-        base = Path(os.path.realpath(base))
-        if folder == base or base in folder.parents:
-            return os.path.normpath(os.path.join(spelt, folder.relative_to(base).as_posix()))
-    return str(folder)
+    shared = Path(os.path.realpath(resolve_input(cfg, cfg.paths.shared)))
+    if folder == shared or shared in folder.parents:
+        return os.path.normpath(os.path.join(PathsConfig.shared, folder.relative_to(shared).as_posix()))
+    return os.path.normpath(path)
 
 
 def digest(obj: Any, n: int = 12) -> str:

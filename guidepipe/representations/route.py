@@ -56,7 +56,7 @@ def _map_keys(params: EnvParams, state: State) -> tuple[np.ndarray, np.ndarray]:
     rows = np.concatenate(
         [np.asarray(state.goal, dtype=np.float64), rects.reshape(len(mask), -1), mask], axis=1
     )
-    key = rows.tobytes()  # an evaluation asks for the same games step after step: sort them once
+    key = bytes(str(rows.shape), "ascii") + rows.tobytes()  # the same games step after step: sorted once
     if key not in _unique_rows:
         unique, inverse = np.unique(rows, axis=0, return_inverse=True)
         _lru_put(_unique_rows, key, (unique, inverse.reshape(-1)), BATCH_CACHE)

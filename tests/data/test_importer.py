@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from guidepipe.data import keys
 from guidepipe.data.importer import import_recordings
 from guidepipe.env.params import DOWN, LEFT, RIGHT, STAY, UP, EnvParams
 from guidepipe.errors import GuidepipeError
@@ -424,14 +425,28 @@ def test_evaluate_notes_a_checkpoint_trained_before_the_recordings_changed(
 
 
 def test_another_spelling_of_the_recordings_folder_is_the_same_dataset(games, compose_cfg, tmp_path):
-    """A trailing slash or a `..` in collect.path (or paths.shared) was "a different config"."""
+    """A trailing slash or a `..` in collect.path or paths.shared, or a symlink to the shared folder,
+    was "a different config"."""
+    import shutil
+
     from guidepipe.stages import preprocess
 
-    first = compose_cfg("collect=import", f"collect.path={games}", "repr=world", stage="preprocess")
-    collect.run(first, NullTracker())
-    preprocess.run(first, NullTracker())
-    (tmp_path / "link").symlink_to(games)
-    for spelling in (f"{games}/", f"{games}/../{games.name}", str(tmp_path / "link"), "rec"):
-        cfg = compose_cfg("collect=import", f"collect.path={spelling}", "repr=world", stage="preprocess")
-        assert collect.run(cfg, NullTracker())["reused"]
-        assert preprocess.run(cfg, NullTracker())["reused"]
+    shared = tmp_path / "shared"
+    shutil.copytree(games, shared / "recs")
+    (tmp_path / "link").symlink_to(shared)
+    spellings = [
+        (f"paths.shared={shared}", "collect.path=${paths.shared}/recs"),
+        (f"paths.shared={shared}/", "collect.path=${paths.shared}/recs"),
+        (f"paths.shared={tmp_path}/rec/../shared", "collect.path=${paths.shared}/recs/"),
+        (f"paths.shared={tmp_path / 'link'}", "collect.path=${paths.shared}/recs"),
+        (f"paths.shared={shared}", f"collect.path={shared}/recs"),
+        (f"paths.shared={shared}", "collect.path=shared/recs"),  # relative to paths.root
+    ]
+    for i, (shared_at, path) in enumerate(spellings):
+        cfg = compose_cfg("collect=import", shared_at, path, "repr=world", stage="preprocess")
+        assert collect.run(cfg, NullTracker())["reused"] is (i > 0)
+        assert preprocess.run(cfg, NullTracker())["reused"] is (i > 0)
+    outside = compose_cfg(
+        "collect=import", f"collect.path={games}/", "collect.name=outside", stage="preprocess"
+    )
+    assert keys.sections(outside, ("collect",))["collect"]["path"] == str(games)
