@@ -91,13 +91,12 @@ class Options:
 @dataclass(frozen=True)
 class Reach:
     """How far a state's positions reach (``Representation.bounds``): the map ``span`` (width,
-    height), a player's ``step``, the largest obstacle ``side`` per axis, and the ``size`` (width,
-    height) the features divide positions by."""
+    height; the features divide positions by it), a player's ``step`` and the largest obstacle
+    ``side`` per axis."""
 
     span: np.ndarray
     step: float
     side: np.ndarray
-    size: np.ndarray
 
     @property
     def player(self) -> np.ndarray:
@@ -179,7 +178,6 @@ class Representation:
             span=span,
             step=g.step_size if step is None else float(step),
             side=span if side is None else np.full(2, float(side)),
-            size=span,
         )
         low, high = self.frame_bounds(reach)
         lows, highs = [np.ravel(low)], [np.ravel(high)]

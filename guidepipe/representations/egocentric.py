@@ -29,7 +29,7 @@ class Egocentric(Representation):
         return (5 + 5 * self.options.max_obstacles,)
 
     def frame_bounds(self, reach: Reach) -> tuple[np.ndarray, np.ndarray]:
-        k, size = self.options.max_obstacles, reach.size
+        k, size = self.options.max_obstacles, reach.span
         offset = np.tile(reach.player / size, 2)  # human - robot, goal - robot
         centre = (reach.player + reach.side / 2) / size  # an obstacle's centre - robot
         slot_low = np.tile(np.concatenate([-centre, [0.0, 0.0]]), k)

@@ -78,7 +78,7 @@ class Lidar(Representation):
         return (3 * self.options.n_rays + 2,)
 
     def frame_bounds(self, reach: Reach) -> tuple[np.ndarray, np.ndarray]:
-        n, offset = self.options.n_rays, reach.player / reach.size  # rays in [0, 1]; goal - robot
+        n, offset = self.options.n_rays, reach.player / reach.span  # rays in [0, 1]; goal - robot
         return np.concatenate([np.zeros(3 * n), -offset]), np.concatenate([np.ones(3 * n), offset])
 
     def frame_features(self, state: State) -> np.ndarray:

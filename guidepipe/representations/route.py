@@ -161,16 +161,15 @@ def _carrots_of(params: EnvParams, state: State, human: np.ndarray) -> np.ndarra
         hit = np.array([i for i, c in enumerate(found) if c is not None], dtype=np.int64)
         out[hit] = [found[i] for i in hit]
     if len(missing):
-        part = state.take(missing)
         whole = fields_for(params, state)  # the batch's fields (cached per suite), then its missing games
         per_game = {k: getattr(whole, k)[missing] for k in ("x0", "y0", "nx", "ny", "offset")}
         planned = planning.carrot(
             params,
             replace(whole, **per_game),
             human[missing],
-            np.asarray(part.goal, dtype=np.float64),
-            np.asarray(part.obstacles, dtype=np.float64),
-            np.asarray(part.obstacle_mask, dtype=bool),
+            np.asarray(state.goal, dtype=np.float64)[missing],
+            np.asarray(state.obstacles, dtype=np.float64)[missing],
+            np.asarray(state.obstacle_mask, dtype=bool)[missing],
             AHEAD,
             params.radius,
         )

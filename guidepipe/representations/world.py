@@ -25,7 +25,7 @@ class World(Representation):
         return (6 + 5 * self.options.max_obstacles,)
 
     def frame_bounds(self, reach: Reach) -> tuple[np.ndarray, np.ndarray]:
-        k, size = self.options.max_obstacles, reach.size
+        k, size = self.options.max_obstacles, reach.span
         players_low, players_high = np.tile(-reach.step / size, 2), np.tile(reach.player / size, 2)
         slot = np.concatenate([reach.span / size, reach.side / size])  # corner, then width and height
         low = np.concatenate([players_low, np.zeros(2 + 5 * k)])
