@@ -48,7 +48,7 @@ from guidepipe.representations import route
 from guidepipe.stages.variants import PLAN_SUFFIX as SUFFIX
 from guidepipe.stages.variants import split_name
 
-__all__ = ["COLLISION_COST", "SEARCHES", "LookaheadAgent", "SharedDraws", "split_name", "take"]
+__all__ = ["COLLISION_COST", "SEARCHES", "LookaheadAgent", "SharedDraws", "split_name"]
 
 # Route units a simulated collision scores: far below the progress a horizon can make (a few dozen
 # units either way), so a safer move nearly always wins and progress mostly ranks equally safe ones.
@@ -56,11 +56,6 @@ COLLISION_COST = 200.0
 # Route units lost when a continuation ends where the route field has no distance (a rare lattice
 # point cut off from the goal): counted as a setback of about a leash.
 SETBACK = 50.0
-
-
-def take(state: State, rows: np.ndarray) -> State:
-    """The games ``rows`` of ``state`` (rows may repeat)."""
-    return state.take(rows)
 
 
 class SharedDraws:
@@ -137,7 +132,7 @@ class LookaheadAgent:
         games, candidates = moves.shape
         m = self.rollouts
         rows = np.tile(np.repeat(np.arange(games), m), candidates)  # candidate-major
-        sim = take(state, rows)
+        sim = state.take(rows)
         draws = SharedDraws(self.rng, candidates)
         first = np.repeat(moves.T, m, axis=1).reshape(-1)
         collided = np.zeros(len(rows), dtype=bool)
@@ -202,14 +197,14 @@ class LookaheadAgent:
         if self.horizon == 0 or live.size == 0:
             return moves
         self.decided += live.size
-        sub = take(state, live)
+        sub = state.take(live)
         risky = self.collision_rates(sub, moves[live][:, None])[:, 0] > self.tolerance
         risky |= stalled[live]
         if not risky.any():
             return moves
         rows = live[risky]
         self.searched += rows.size
-        safe = self.allowed(take(state, rows))
+        safe = self.allowed(state.take(rows))
         restricted = probs[rows] * safe
         total = restricted.sum(axis=1, keepdims=True)
         # the policy gives the allowed moves no weight at all: any of them, uniformly

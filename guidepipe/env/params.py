@@ -84,5 +84,5 @@ class State:
         return self.robot.shape[0]
 
     def take(self, rows: np.ndarray) -> State:
-        """The games ``rows`` (indices, which may repeat, or a boolean mask)."""
+        """The games ``rows`` (indices, which may repeat, a slice or a boolean mask)."""
         return State(**{f.name: getattr(self, f.name)[rows] for f in fields(self)})

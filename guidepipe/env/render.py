@@ -13,7 +13,6 @@ from __future__ import annotations
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
@@ -114,7 +113,7 @@ def _take(state: State, index: int) -> State:
     if not -state.batch_size <= index < state.batch_size:
         raise IndexError(f"index {index} out of range for a batch of {state.batch_size}")
     index = index % state.batch_size
-    return State(**{f.name: getattr(state, f.name)[index : index + 1] for f in fields(State)})
+    return state.take(slice(index, index + 1))
 
 
 def render(params: EnvParams, state: State, index: int = 0, scale: float = 1.0) -> np.ndarray:
