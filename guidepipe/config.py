@@ -180,6 +180,7 @@ class EvaluateConfig:
     seed: int = 12345
     gifs: int = 1
     reuse: bool = True  # reuse results of the same agents, checkpoints, env and suites
+    workers: int = 0  # processes playing side by side; 0: OMP_NUM_THREADS if set, else every core
     # learned agents play once per checkpoint trained with each of these train.seed values, and
     # each agent's mean over them is reported (guidepipe/evaluation/seeds.py); empty: train.seed's
     train_seeds: list[int] = field(default_factory=list)

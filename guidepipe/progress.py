@@ -27,6 +27,17 @@ def step_progress(console: Console) -> Progress:
     return Progress(*columns, console=console, transient=True, disable=not bars_shown(console))
 
 
+def plays_progress(console: Console) -> Progress:
+    """The bar of an evaluation in worker processes: plays (an agent on a suite) finished, and the time."""
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed:.0f}/{task.total:.0f} plays"),
+        TimeElapsedColumn(),
+    )
+    return Progress(*columns, console=console, transient=True, disable=not bars_shown(console))
+
+
 def bars_shown(console: Console) -> bool:
     if not console.is_terminal or os.environ.get("CI", "").lower() not in ("", "0", "false"):
         return False

@@ -277,6 +277,7 @@ RULES: tuple[Rule, ...] = (
     every_entry("evaluate.suites", 0, "obstacle counts, one suite each", non_empty=True),
     at_least("evaluate.seed", 0, integer=True),
     at_least("evaluate.gifs", 0, integer=True),
+    at_least("evaluate.workers", 0, "0: OMP_NUM_THREADS if set, else every core", integer=True),
     every_entry("evaluate.train_seeds", 0, "train.seed values; [] plays train.seed's checkpoint"),
     Rule(
         "evaluate.train_seeds",

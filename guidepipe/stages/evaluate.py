@@ -26,6 +26,7 @@ from guidepipe.evaluation.metrics import (
     stall_flags,
     summarize,
 )
+from guidepipe.evaluation.parallel import play_all, worker_count
 from guidepipe.evaluation.rollout import make_suite, play
 from guidepipe.evaluation.seeds import (
     SEED_TAG,
@@ -36,7 +37,7 @@ from guidepipe.evaluation.seeds import (
     with_train_seed,
 )
 from guidepipe.files import atomic_write_text, run_dir
-from guidepipe.progress import step_progress
+from guidepipe.progress import plays_progress, step_progress
 from guidepipe.stages.variants import PLAN_SUFFIX, split_name
 from guidepipe.tracking import flatten
 
@@ -118,12 +119,15 @@ def _row_metrics(prefix: str, row: dict) -> dict:
 def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]:
     """Every agent on every suite (the same games, the same human noise); writes results and GIFs."""
     rows, examples, outcomes, games = [], {}, {}, []
+    suites = []
     for k in cfg.evaluate.suites:
         try:
-            suite = make_suite(params, int(k), int(cfg.evaluate.games), int(cfg.evaluate.seed))
+            suites.append(make_suite(params, int(k), int(cfg.evaluate.games), int(cfg.evaluate.seed)))
         except NoSolvableMapError as err:
             raise no_map_error("env", "evaluate.suites", err) from err
-        rollouts = {name: _play_shown(agent, suite, name) for name, agent in agents.items()}
+    played = _play_all(cfg, agents, suites)
+    for i, (k, suite) in enumerate(zip(cfg.evaluate.suites, suites, strict=True)):
+        rollouts = {name: played[(name, i)][0] for name in agents}
         reference = rollouts.get("baseline")
         for name, rollout in rollouts.items():
             # AFBC against BC on the same games (with lookahead, against BC with lookahead), and an
@@ -142,9 +146,7 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
                 stalls=stalls,
             )
             row["n_obstacles"] = int(k)
-            # an agent with lookahead: how often it searched and replaced moves (this suite, until its next reset)
-            if hasattr(agents[name], "statistics"):
-                row.update(agents[name].statistics())
+            row.update(played[(name, i)][1])  # an agent with lookahead: how often it searched, replaced
             rows.append(row)
             examples[(name, suite.name)] = (suite, rollout, loops)
             outcomes[(name, suite.name)] = rollout.success
@@ -162,6 +164,21 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
     _write_games(out / "games.parquet", pd.concat(games, ignore_index=True))
     _write_results(out, cfg, pd.DataFrame(rows), _learned_sources(agents), summary)
     return rows
+
+
+def _play_all(cfg: DictConfig, agents: dict, suites: list) -> dict:
+    """Every agent on every suite, in ``evaluate.workers`` processes (guidepipe/evaluation/parallel.py)."""
+    plays = len(agents) * len(suites)
+    workers = worker_count(int(cfg.evaluate.workers), plays)
+    if workers <= 1:
+        return play_all(agents, suites, 1, _play_shown)
+    with plays_progress(Console()) as progress:
+        task = progress.add_task(f"evaluate in {workers} workers", total=plays)
+
+        def done(finished: int, _total: int) -> None:
+            progress.update(task, completed=finished)
+
+        return play_all(agents, suites, workers, _play_shown, done)
 
 
 def _play_shown(agent, suite, name: str):
@@ -270,7 +287,10 @@ def _cache_dir(cfg: DictConfig, agents: dict) -> Path:
     """Results are addressed by what they depend on: env, human, suites, agent settings and the
     bytes of every learned agent's checkpoint (so a retrained agent is played again)."""
     sections = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("env", "human")}
-    sections["evaluate"] = {k: v for k, v in OmegaConf.to_container(cfg.evaluate).items() if k != "reuse"}
+    # reuse and workers change how results are got, not what they are
+    sections["evaluate"] = {
+        k: v for k, v in OmegaConf.to_container(cfg.evaluate).items() if k not in ("reuse", "workers")
+    }
     if not sections["evaluate"].get("train_seeds"):
         sections["evaluate"].pop("train_seeds", None)  # results from before the key existed stay valid
     sections["agent"] = {

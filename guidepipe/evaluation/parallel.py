@@ -1,0 +1,99 @@
+"""Every agent on every suite, in worker processes when there are cores to spare (evaluate.workers).
+
+A play (one agent on one suite) is self-contained: the suite fixes the maps and the human's noise,
+and an agent's ``reset`` reseeds its own sampling and clears its statistics, so a play's games are
+the same whichever process plays it and in whatever order. The results, games.parquet and GIFs of
+a parallel evaluation are those of a sequential one. Workers are forked, so they inherit the agents
+and suites already built (nothing is pickled but the outcomes), and run torch at one thread each.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import sys
+from collections.abc import Callable
+from typing import Any
+
+from guidepipe.evaluation.rollout import Rollout, Suite, play
+from guidepipe.evaluation.seeds import split_seed
+from guidepipe.stages.variants import split_name
+
+Key = tuple[str, int]  # (agent name, index of the suite)
+Outcome = tuple[Rollout, dict[str, float]]  # the games, and the agent's statistics (lookahead)
+
+# What the forked workers play: set just before the pool starts, read by _play_one.
+_JOBS: dict[str, Any] = {}
+
+
+def worker_count(configured: int, plays: int) -> int:
+    """Processes to play ``plays`` plays in: ``evaluate.workers``, else OMP_NUM_THREADS, else every
+    core this process may use; never more than the plays, and 1 where processes cannot be forked."""
+    from_env = os.environ.get("OMP_NUM_THREADS", "")
+    wanted = (
+        configured
+        or (int(from_env) if from_env.isdigit() and int(from_env) > 0 else 0)
+        or len(os.sched_getaffinity(0))
+    )
+    if "fork" not in multiprocessing.get_all_start_methods():
+        return 1  # macOS and Windows spawn: the agents would have to be rebuilt in each worker
+    return max(1, min(wanted, plays))
+
+
+def cost(name: str) -> int:
+    """A rough order of a play's cost, so the long ones start first and the workers end together."""
+    base, planned = split_name(split_seed(name)[0])
+    if planned:
+        return 3  # lookahead simulates continuations of its risky moves
+    if base == "oracle":
+        return 2  # plans every game's route with the leash's pulls
+    return 0 if base == "baseline" else 1
+
+
+def play_all(
+    agents: dict[str, Any],
+    suites: list[Suite],
+    workers: int,
+    play_shown: Callable[[Any, Suite, str], Rollout],
+    on_done: Callable[[int, int], None] | None = None,
+) -> dict[Key, Outcome]:
+    """Each agent's games and statistics on each suite, by (agent, suite index). With one worker the
+    plays run here in order, each with ``play_shown`` (its progress bar); with more, in a pool of
+    forked processes, ``on_done(finished, total)`` after each play."""
+    keys = [(name, i) for i in range(len(suites)) for name in agents]
+    if workers <= 1:
+        outcomes = {}
+        for name, i in keys:
+            rollout = play_shown(agents[name], suites[i], name)
+            outcomes[(name, i)] = (rollout, _statistics(agents[name]))
+        return outcomes
+    ordered = sorted(keys, key=lambda key: -cost(key[0]))  # stable: suites in order within a cost
+    _JOBS.update(agents=agents, suites=suites)
+    outcomes = {}
+    try:
+        with multiprocessing.get_context("fork").Pool(workers, initializer=_one_thread) as pool:
+            for key, rollout, stats in pool.imap_unordered(_play_one, ordered):
+                outcomes[key] = (rollout, stats)
+                if on_done is not None:
+                    on_done(len(outcomes), len(keys))
+    finally:
+        _JOBS.clear()
+    return outcomes
+
+
+def _one_thread() -> None:
+    """Workers share the cores: one torch thread each (inference is the same at any thread count)."""
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(1)
+
+
+def _play_one(key: Key) -> tuple[Key, Rollout, dict[str, float]]:
+    name, i = key
+    agent = _JOBS["agents"][name]
+    rollout = play(agent, _JOBS["suites"][i])
+    return key, rollout, _statistics(agent)
+
+
+def _statistics(agent: Any) -> dict[str, float]:
+    """What an agent with lookahead did in its last play (searched and replaced moves); {} otherwise."""
+    return agent.statistics() if hasattr(agent, "statistics") else {}
