@@ -11,10 +11,14 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 import sys
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
+from guidepipe.errors import GuidepipeError
 from guidepipe.evaluation.rollout import Rollout, Suite, play
 from guidepipe.evaluation.seeds import split_seed
 from guidepipe.stages.variants import split_name
@@ -70,19 +74,36 @@ def play_all(
     ordered = sorted(keys, key=lambda key: -cost(key[0]))  # stable: suites in order within a cost
     _JOBS.update(agents=agents, suites=suites)
     outcomes = {}
+    pool = ProcessPoolExecutor(
+        workers, mp_context=multiprocessing.get_context("fork"), initializer=_start_worker
+    )
     try:
-        with multiprocessing.get_context("fork").Pool(workers, initializer=_one_thread) as pool:
-            for key, rollout, stats in pool.imap_unordered(_play_one, ordered):
-                outcomes[key] = (rollout, stats)
-                if on_done is not None:
-                    on_done(len(outcomes), len(keys))
+        for future in as_completed([pool.submit(_play_one, key) for key in ordered]):
+            key, rollout, stats = future.result()
+            outcomes[key] = (rollout, stats)
+            if on_done is not None:
+                on_done(len(outcomes), len(keys))
+    except BrokenProcessPool as err:
+        raise GuidepipeError(
+            f"a worker process of the evaluation died during its play ({err}); the machine may be out "
+            "of memory. Play in this process with evaluate.workers=1, or in fewer workers."
+        ) from None
+    except BaseException:
+        for process in list((getattr(pool, "_processes", None) or {}).values()):
+            process.terminate()  # a failed or interrupted evaluation: the other plays stop now
+        raise
     finally:
+        pool.shutdown(wait=True, cancel_futures=True)
         _JOBS.clear()
     return outcomes
 
 
-def _one_thread() -> None:
-    """Workers share the cores: one torch thread each (inference is the same at any thread count)."""
+def _start_worker() -> None:
+    """Workers share the cores: one torch thread each (inference is the same at any thread count).
+    The parent alone answers Ctrl-C and SIGTERM (guidepipe.cli); it stops the workers, which then
+    end without tracebacks of their own."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if "torch" in sys.modules:
         sys.modules["torch"].set_num_threads(1)
 

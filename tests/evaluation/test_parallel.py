@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import os
+import signal
+import time
 
 import numpy as np
 import pandas as pd
@@ -110,3 +112,25 @@ def test_the_stage_writes_the_same_files_at_any_worker_count(compose_cfg, tmp_pa
     cfg = compose_cfg(*overrides, "evaluate.workers=2", stage="evaluate")
     evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "again")
     assert "reusing" in capsys.readouterr().out
+
+
+class DiesHard(BaselineAgent):
+    """An agent whose process is killed mid-play (as the kernel's out-of-memory killer would)."""
+
+    def act(self, state):
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
+class Slow(BaselineAgent):
+    def act(self, state):
+        time.sleep(0.5)
+        return super().act(state)
+
+
+def test_a_worker_that_dies_is_named_and_the_others_are_not_waited_for():
+    suites = [make_suite(PARAMS, 0, 4, seed=1)]
+    start = time.perf_counter()
+    with pytest.raises(GuidepipeError, match="worker process .* died.*evaluate.workers=1"):
+        play_all({"slow": Slow(), "dies": DiesHard()}, suites, 2, _unshown)
+    assert time.perf_counter() - start < 20  # the slow play (60 steps of 0.5 s) was stopped
+    assert parallel._JOBS == {}
