@@ -10,14 +10,15 @@ and suites already built (nothing is pickled but the outcomes), and run torch at
 from __future__ import annotations
 
 import multiprocessing
-import os
 import signal
 import sys
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import AbstractContextManager, nullcontext
 from typing import Any
 
+from guidepipe.cores import cores
 from guidepipe.errors import GuidepipeError
 from guidepipe.evaluation.rollout import Rollout, Suite, play
 from guidepipe.evaluation.seeds import split_seed
@@ -32,16 +33,11 @@ _JOBS: dict[str, Any] = {}
 
 def worker_count(configured: int, plays: int) -> int:
     """Processes to play ``plays`` plays in: ``evaluate.workers``, else OMP_NUM_THREADS, else every
-    core this process may use; never more than the plays, and 1 where processes cannot be forked."""
-    from_env = os.environ.get("OMP_NUM_THREADS", "")
-    wanted = (
-        configured
-        or (int(from_env) if from_env.isdigit() and int(from_env) > 0 else 0)
-        or len(os.sched_getaffinity(0))
-    )
+    core this process may use (guidepipe/cores.py); never more than the plays, and 1 where processes
+    cannot be forked."""
     if "fork" not in multiprocessing.get_all_start_methods():
         return 1  # macOS and Windows spawn: the agents would have to be rebuilt in each worker
-    return max(1, min(wanted, plays))
+    return max(1, min(cores(configured), plays))
 
 
 def cost(name: str) -> int:
@@ -59,11 +55,13 @@ def play_all(
     suites: list[Suite],
     workers: int,
     play_shown: Callable[[Any, Suite, str], Rollout],
-    on_done: Callable[[int, int], None] | None = None,
+    shown: Callable[[int], AbstractContextManager[Callable[[int], None]]] | None = None,
 ) -> dict[Key, Outcome]:
     """Each agent's games and statistics on each suite, by (agent, suite index). With one worker the
     plays run here in order, each with ``play_shown`` (its progress bar); with more, in a pool of
-    forked processes, ``on_done(finished, total)`` after each play."""
+    forked processes, and ``shown(plays)`` is a context (a progress bar) whose callback is told how
+    many plays are over after each one. It is entered once the workers are forked: a bar's refresh
+    thread running during a fork could leave a lock taken in the children."""
     keys = [(name, i) for i in range(len(suites)) for name in agents]
     if workers <= 1:
         outcomes = {}
@@ -74,15 +72,18 @@ def play_all(
     ordered = sorted(keys, key=lambda key: -cost(key[0]))  # stable: suites in order within a cost
     _JOBS.update(agents=agents, suites=suites)
     outcomes = {}
+    # with fork, the executor starts every worker at the first submit, before its own thread
     pool = ProcessPoolExecutor(
         workers, mp_context=multiprocessing.get_context("fork"), initializer=_start_worker
     )
     try:
-        for future in as_completed([pool.submit(_play_one, key) for key in ordered]):
-            key, rollout, stats = future.result()
-            outcomes[key] = (rollout, stats)
-            if on_done is not None:
-                on_done(len(outcomes), len(keys))
+        futures = [pool.submit(_play_one, key) for key in ordered]
+        with shown(len(keys)) if shown is not None else nullcontext(None) as over:
+            for future in as_completed(futures):
+                key, rollout, stats = future.result()
+                outcomes[key] = (rollout, stats)
+                if over is not None:
+                    over(len(outcomes))
     except BrokenProcessPool as err:
         raise GuidepipeError(
             f"a worker process of the evaluation died during its play ({err}); the machine may be out "

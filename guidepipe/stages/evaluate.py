@@ -5,6 +5,9 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from functools import partial
 from pathlib import Path
 
 import pandas as pd
@@ -168,17 +171,16 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
 
 def _play_all(cfg: DictConfig, agents: dict, suites: list) -> dict:
     """Every agent on every suite, in ``evaluate.workers`` processes (guidepipe/evaluation/parallel.py)."""
-    plays = len(agents) * len(suites)
-    workers = worker_count(int(cfg.evaluate.workers), plays)
-    if workers <= 1:
-        return play_all(agents, suites, 1, _play_shown)
+    workers = worker_count(int(cfg.evaluate.workers), len(agents) * len(suites))
+    return play_all(agents, suites, workers, _play_shown, partial(_plays_shown, workers))
+
+
+@contextmanager
+def _plays_shown(workers: int, plays: int) -> Iterator[Callable[[int], None]]:
+    """A bar of the plays finished, on a terminal, for an evaluation in worker processes."""
     with plays_progress(Console()) as progress:
         task = progress.add_task(f"evaluate in {workers} workers", total=plays)
-
-        def done(finished: int, _total: int) -> None:
-            progress.update(task, completed=finished)
-
-        return play_all(agents, suites, workers, _play_shown, done)
+        yield lambda over: progress.update(task, completed=over)
 
 
 def _play_shown(agent, suite, name: str):

@@ -21,6 +21,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+from guidepipe.cores import cores
 from guidepipe.stages.variants import agent_name, with_model
 
 SUMMARY = "train BC or AFBC on a processed dataset; MLflow run, best.pt/last.pt checkpoints"
@@ -242,14 +243,8 @@ def _train(cfg: DictConfig, tracker, dataset, run_dir: Path, stable: Path, force
 
 def training_threads(configured: int) -> int:
     """torch's thread count: ``train.threads``, else OMP_NUM_THREADS, else every core this process
-    may use. Fixed per run so results repeat; runs side by side each set OMP_NUM_THREADS=1 (two
-    trainings of two threads each on two cores ran 20 times slower)."""
-    from_env = os.environ.get("OMP_NUM_THREADS", "")
-    return (
-        configured
-        or (int(from_env) if from_env.isdigit() and int(from_env) > 0 else 0)
-        or len(os.sched_getaffinity(0))
-    )
+    may use (guidepipe/cores.py). Fixed per run so results repeat."""
+    return cores(configured)
 
 
 def _fit(cfg, dataset, run_dir: Path, stable: Path, resolved: dict, tracker, force: bool):

@@ -6,6 +6,7 @@ import json
 import os
 import signal
 import time
+from contextlib import contextmanager
 
 import numpy as np
 import pandas as pd
@@ -47,9 +48,13 @@ def test_workers_play_the_games_one_process_plays():
     suites = [make_suite(PARAMS, k, 12, seed=21) for k in (0, 1)]
     alone = play_all(_agents(), suites, 1, _unshown)
     finished = []
-    side_by_side = play_all(
-        _agents(), suites, 2, _unshown, on_done=lambda n, total: finished.append((n, total))
-    )
+
+    @contextmanager
+    def shown(plays):
+        finished.append(("start", plays))
+        yield finished.append
+
+    side_by_side = play_all(_agents(), suites, 2, _unshown, shown)
     assert set(side_by_side) == set(alone) == {(n, i) for n in ("baseline", "bc", "bc+plan") for i in (0, 1)}
     for key, (rollout, stats) in alone.items():
         other, other_stats = side_by_side[key]
@@ -60,7 +65,7 @@ def test_workers_play_the_games_one_process_plays():
         assert stats == other_stats
     assert set(alone["bc+plan", 1][1]) == {"lookahead_searched_rate", "lookahead_replaced_rate"}
     assert alone["bc", 1][1] == {}  # only an agent with lookahead has statistics
-    assert finished == [(n, 6) for n in range(1, 7)]
+    assert finished == [("start", 6), 1, 2, 3, 4, 5, 6]
     assert parallel._JOBS == {}  # nothing of this evaluation is left for the next
 
 
