@@ -18,23 +18,16 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 def step_progress(console: Console) -> Progress:
     """The bar of the stages that play games in lock step (collect, evaluate): ``step N`` and the time;
     drawn only where ``bars_shown``."""
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("step {task.completed:.0f}"),
-        TimeElapsedColumn(),
-    )
-    return Progress(*columns, console=console, transient=True, disable=not bars_shown(console))
+    return _bar(console, "step {task.completed:.0f}")
 
 
 def plays_progress(console: Console) -> Progress:
     """The bar of an evaluation in worker processes: plays (an agent on a suite) finished, and the time."""
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("{task.completed:.0f}/{task.total:.0f} plays"),
-        TimeElapsedColumn(),
-    )
+    return _bar(console, "{task.completed:.0f}/{task.total:.0f} plays")
+
+
+def _bar(console: Console, count: str) -> Progress:
+    columns = (TextColumn("{task.description}"), BarColumn(), TextColumn(count), TimeElapsedColumn())
     return Progress(*columns, console=console, transient=True, disable=not bars_shown(console))
 
 
