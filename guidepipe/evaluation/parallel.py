@@ -37,6 +37,9 @@ def worker_count(configured: int, plays: int) -> int:
     cannot be forked."""
     if "fork" not in multiprocessing.get_all_start_methods():
         return 1  # macOS and Windows spawn: the agents would have to be rebuilt in each worker
+    torch = sys.modules.get("torch")
+    if torch is not None and torch.cuda.is_initialized():
+        return 1  # agents on a GPU: CUDA does not survive a fork (and the GPU batches inference)
     return max(1, min(cores(configured), plays))
 
 

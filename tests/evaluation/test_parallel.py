@@ -88,6 +88,8 @@ def test_worker_count(monkeypatch):
     assert worker_count(3, 100) == 3 and worker_count(3, 2) == 2  # never more than the plays
     monkeypatch.setenv("OMP_NUM_THREADS", "1")  # runs side by side set it: one process each
     assert worker_count(0, 100) == 1 and worker_count(4, 100) == 4  # evaluate.workers wins
+    monkeypatch.setattr(torch.cuda, "is_initialized", lambda: True)  # agents on a GPU: no fork
+    assert worker_count(4, 100) == 1
 
 
 def test_long_plays_start_first():
