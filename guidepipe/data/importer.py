@@ -24,6 +24,8 @@ the raw schema, and why (measured on the 80 shared games):
 - Names and cells may be padded with spaces, lines may end in CRLF and a byte-order mark may lead;
   columns are found by name. Every row must hold exactly the header's fields: pandas would pad a
   row cut short with NaN, or shift every column of a row one field longer, without a word.
+- A game must fit its map (check_map_fit): a game imported with another game's map, or a map that
+  gives centres instead of corners, would import with wrong outcomes and states.
 Broken input stops with a GuidepipeError naming the file, row and column; nothing is returned.
 """
 
@@ -62,6 +64,7 @@ GAME_RE = re.compile(r"game_data_(\d+)\.csv$", re.IGNORECASE)
 MAP_RE = re.compile(r"map_data_(\d+)\.csv$", re.IGNORECASE)
 EPISODE_MAX = np.iinfo(np.int32).max  # a game's number is its episode id (schema: int32)
 OFF_MAP_LEASHES = 1.2  # how far off the map (in leash lengths) a recorded player may be
+FIT_SLACK = 0.5  # units a recorded human may seem inside an obstacle or the goal (check_map_fit)
 CSV_FIX = "Re-export it as comma-separated UTF-8 text with the header of the recorded format, or remove it."
 
 
@@ -285,15 +288,24 @@ def motion_actions(delta: np.ndarray, step: float, path: Path, who: str) -> np.n
     ok = still | match.any(axis=1)
     if not ok.all():
         k = int(np.flatnonzero(~ok)[0])
+        if k == 0:
+            raise GuidepipeError(
+                f"{path} {_line(0)}: the {who} stands ({delta[0, 0]:g}, {delta[0, 1]:g}) from the start spot, "
+                "which the other player's first row gives; a recorded game starts with both players on one "
+                "spot, so the file may be missing its first rows. Re-export the whole game or remove it."
+            )
         raise GuidepipeError(
             f"{path} {_line(k)}: the {who} moves by ({delta[k, 0]:g}, {delta[k, 1]:g}) since the previous row; "
             f"a frame moves a player 0 or exactly {step:g} along one axis (a jump: rows missing or out of "
-            "order?). Fix or remove the file."
+            "order?). Fix or remove the file; if the recorder moves its players by another step, set "
+            "collect_env.step_size to it."
         )
     return np.where(still, STAY, np.argmax(match, axis=1)).astype(np.int8)
 
 
-def check_labels(g: pd.DataFrame, path: Path) -> None:
+def check_labels(g: pd.DataFrame, path: Path, p2_reached_goal: bool = False) -> None:
+    """Flags and codes in range; one terminal flag, on the last row (``p2_reached_goal``: the last
+    row's P2_ReachedGoal, which the recorder sets with P1_ReachedGoal; only named in a refusal)."""
     for col, lo, hi in (
         ("P1_Direction", 0, 4),
         ("P2_Direction", 0, 4),
@@ -312,9 +324,15 @@ def check_labels(g: pd.DataFrame, path: Path) -> None:
         if early.size:
             raise GuidepipeError(
                 f"{path} {_line(int(early[0]))}: {col} is set but the game goes on for {len(g) - 1 - early[0]} more "
-                "row(s); a game ends on the frame that reaches the goal or collides (files joined?)."
+                "row(s); a game ends on the frame that reaches the goal or collides. If two games were joined "
+                "in one file, split them; else clear the flag on that row."
             )
     last = g.iloc[-1]
+    if last["P1_ReachedGoal"] != 1 and last["P2_Crashed"] != 1 and p2_reached_goal:
+        raise GuidepipeError(
+            f"{path} {_line(len(g) - 1)}: the last row sets P2_ReachedGoal but not P1_ReachedGoal; a success is "
+            "read from P1_ReachedGoal, which the recorder sets on the same row. Set P1_ReachedGoal to 1 there."
+        )
     if last["P1_ReachedGoal"] != 1 and last["P2_Crashed"] != 1:
         raise GuidepipeError(
             f"{path} {_line(len(g) - 1)}: the game ends without a terminal flag (neither P1_ReachedGoal nor "
@@ -354,17 +372,77 @@ def check_positions(g: pd.DataFrame, path: Path, params: EnvParams) -> None:
             )
 
 
+def check_map_fit(
+    human: np.ndarray,
+    success: bool,
+    goal: np.ndarray,
+    obstacles: np.ndarray,
+    params: EnvParams,
+    path: Path,
+    map_path: Path | None,
+) -> None:
+    """A recorded game fits its map: the human (positions (n,2), one per row) never stands inside an
+    obstacle, is not inside the goal before the last row and, in a game that ends at the goal, is
+    inside it on the last row. In the 80 shared games the human's disc at most touches an obstacle,
+    stands 10.8-12.4 from the goal centre on a success's last row and at least 12.53 before it
+    (goal radius 12.5), so half a unit of slack refuses only a game on another game's map (or a map
+    written by another convention), never a recorded one."""
+    where = f"its map {map_path}" if map_path is not None else "its map"
+    fix = (
+        "Check that the map file belongs to this game and gives obstacles and goal by their top-left "
+        "corners (the goal is the 20 x 20 square whose centre is +10, +10)"
+    )
+    if len(obstacles):
+        rects = np.broadcast_to(obstacles, (len(human), *obstacles.shape))
+        inside = geometry.disc_hits_rects(
+            human, params.radius - FIT_SLACK, rects, np.ones(rects.shape[:2], dtype=bool)
+        )
+        if inside.any():
+            k = int(np.flatnonzero(inside)[0])
+            raise GuidepipeError(
+                f"{path} {_line(k)}: the human (P2) at ({human[k, 0]:g}, {human[k, 1]:g}) stands inside an obstacle "
+                f"of {where} (player radius {params.radius:g}), which a recorded player never does. {fix}."
+            )
+    distance = np.linalg.norm(human - goal, axis=1)
+    radius = params.goal_radius
+    early = np.flatnonzero(distance[:-1] < radius - FIT_SLACK)
+    if early.size:
+        k = int(early[0])
+        raise GuidepipeError(
+            f"{path} {_line(k)}: the human (P2) is {distance[k]:.1f} from the goal centre ({goal[0]:g}, {goal[1]:g}), "
+            f"inside the goal (radius {radius:g}), but the game goes on for {len(human) - 1 - k} more row(s); a "
+            f"recorded game ends when the human reaches the goal. {fix}, and that collect_env.goal_radius is the "
+            "recorder's (12.5 in the shared recordings)."
+        )
+    if success and distance[-1] > radius + FIT_SLACK:
+        raise GuidepipeError(
+            f"{path} {_line(len(human) - 1)}: P1_ReachedGoal is set but the human (P2) is {distance[-1]:.1f} from "
+            f"the goal centre ({goal[0]:g}, {goal[1]:g}), outside the goal (radius {radius:g}). {fix}, and that "
+            "collect_env.goal_radius is the recorder's (12.5 in the shared recordings)."
+        )
+
+
 def import_game(
-    episode: int, game_path: Path, params: EnvParams, obstacles: np.ndarray | None = None
+    episode: int,
+    game_path: Path,
+    params: EnvParams,
+    obstacles: np.ndarray | None = None,
+    goal: np.ndarray | None = None,
+    map_path: Path | None = None,
 ) -> tuple[pd.DataFrame, dict[str, int]]:
     """Frames of one game in the raw schema, and its label/motion statistics. With the map's
-    ``obstacles`` (K,4), a start spot whose player disc overlaps one raises."""
-    g = numeric(read_csv(game_path), GAME_COLUMNS, game_path)
+    ``obstacles`` (K,4) and ``goal`` centre, a game that does not fit its map raises (check_map_fit)."""
+    raw = read_csv(game_path)
+    g = numeric(raw, GAME_COLUMNS, game_path)
     if len(g) == 0:
         raise GuidepipeError(
             f"{game_path} has a header but no frames: an empty game. Remove it or re-export it."
         )
-    check_labels(g, game_path)
+    p2_goal = (
+        "P2_ReachedGoal" in raw.columns
+        and pd.to_numeric(raw["P2_ReachedGoal"].iloc[-1], errors="coerce") == 1
+    )
+    check_labels(g, game_path, p2_goal)
     check_positions(g, game_path, params)
     step = params.step_size
     robot, human = g[["P1_X", "P1_Y"]].to_numpy(), g[["P2_X", "P2_Y"]].to_numpy()
@@ -382,6 +460,8 @@ def import_game(
     human_before = np.vstack([start, human[:-1]])
     robot_motion = motion_actions(robot - robot_before, step, game_path, "guide (P1)")
     human_motion = motion_actions(human - human_before, step, game_path, "human (P2)")
+    if obstacles is not None and goal is not None:
+        check_map_fit(human, g["P1_ReachedGoal"].iloc[-1] == 1, goal, obstacles, params, game_path, map_path)
 
     robot_action = g["P1_Direction"].to_numpy().astype(np.int8)
     human_label = HUMAN_LABEL_ACTION[g["P2_Direction"].to_numpy().astype(int)]
@@ -437,7 +517,7 @@ def import_recordings(
     frames, goals, obstacles, totals = [], [], [], {}
     for files in games:
         goal, obs = read_map(files.map, params)
-        game, stats = import_game(files.number, files.game, params, obs)
+        game, stats = import_game(files.number, files.game, params, obs, goal, files.map)
         frames.append(game)
         goals.append(goal)
         obstacles.append(obs)

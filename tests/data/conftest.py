@@ -37,19 +37,35 @@ def write_game(
     folder: Path,
     n: int,
     rows,
-    goal=(200, 100),
+    goal=None,
     obstacles=((300, 200, 40, 40), (20, 220, 50, 30)),
     success=True,
 ):
-    """game_data_NN.csv and map_data_NN.csv; the last row gets ReachedGoal when ``success``."""
+    """game_data_NN.csv and map_data_NN.csv; the last row gets ReachedGoal when ``success``. The goal
+    (top-left corner) defaults to one the game fits: a success ends 12 short of its centre, ahead
+    of the human's last move (or to its right); any other game's is far from the human."""
     folder.mkdir(parents=True, exist_ok=True)
     rows = [list(r) for r in rows]
+    if goal is None:
+        goal = goal_for(rows) if rows and success else (200, 100)
     if rows and success:
         rows[-1][4] = rows[-1][10] = 1
     lines = [GAME_HEADER] + [",".join(map(str, r)) for r in rows]
     (folder / f"game_data_{n:02d}.csv").write_text("\n".join(lines) + "\n")
     flat = [*goal, *(v for o in obstacles for v in o)]
     (folder / f"map_data_{n:02d}.csv").write_text(MAP_HEADER + "\n" + ",".join(map(str, flat)) + "\n")
+
+
+def goal_for(rows) -> tuple[float, float]:
+    """Top-left corner of a goal whose centre lies 12 (inside the recordings' radius 12.5) ahead of
+    the human's last position, along its last move (to its right if it did not move)."""
+    last = (rows[-1][6], rows[-1][7])
+    before = (rows[-2][6], rows[-2][7]) if len(rows) > 1 else last
+    dx, dy = last[0] - before[0], last[1] - before[1]
+    if dx == dy == 0:
+        dx = 2
+    centre = (last[0] + 6 * dx, last[1] + 6 * dy)  # a move is 2 along one axis: 12 ahead
+    return centre[0] - 10, centre[1] - 10
 
 
 def success_game():

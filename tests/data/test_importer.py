@@ -42,7 +42,7 @@ def test_state_is_before_the_frame_and_actions_follow_the_rules(games):
     assert g.success.tolist() == [False] * 5 + [True] and g.terminal.tolist() == [False] * 5 + [True]
     np.testing.assert_allclose(g.reward, [-0.01, -0.01, -0.11, -0.01, -0.01, 0.99], atol=1e-6)
     assert not frames.truncated.any() and (frames.skill == -1).all()
-    assert maps.loc[0, ["goal_x", "goal_y"]].tolist() == [210, 110]  # corner + 10
+    assert maps.loc[0, ["goal_x", "goal_y"]].tolist() == [114, 104]  # the fixture's corner (104, 94) + 10
     assert maps.loc[0, ["obs_0_x", "obs_0_y", "obs_0_w", "obs_0_h", "n_obstacles"]].tolist() == [
         300,
         200,
@@ -135,9 +135,34 @@ def _break(folder: Path, case: str, header: str) -> str:
         if case == "NaN written out":
             return "game_data_01.csv row 0 (line 2), column P2_X: 'NaN' is not a number"
         return "game_data_01.csv row 2 (line 4): the last row sets both P1_ReachedGoal and P2_Crashed"
+    if case == "players apart at the start":  # the file's first rows cut off
+        cells = lines[1].split(",")
+        cells[6] = "62"  # the human 12 right of the guide, which did not move in row 0
+        lines[1] = ",".join(cells)
+        game.write_text("\n".join(lines) + "\n")
+        return "game_data_01.csv row 0 (line 2): the human (P2) stands (12, 0) from the start spot"
+    if case == "only P2_ReachedGoal":
+        cells = lines[-1].split(",")
+        cells[9], cells[10] = "0", "1"  # no P2_Crashed; the human's goal flag without the guide's
+        lines[-1] = ",".join(cells)
+        game.write_text("\n".join(lines) + "\n")
+        return "the last row sets P2_ReachedGoal but not P1_ReachedGoal"
+    if case == "a success far from its goal":  # game 00 on a map whose goal is elsewhere
+        success_map = folder / "map_data_00.csv"
+        header, row = success_map.read_text().splitlines()[:2]
+        success_map.write_text(header + "\n" + ",".join(["300", "200", *row.split(",")[2:]]) + "\n")
+        return "game_data_00.csv row 5 (line 7): P1_ReachedGoal is set but the human (P2) is 233.5 from the goal centre (310, 210)"
     the_map = folder / "map_data_01.csv"
     map_header, map_row = the_map.read_text().splitlines()[:2]
     values = map_row.split(",")
+    if case == "human inside an obstacle":  # another game's map: the start is free, the first step is not
+        values[2:6] = ["56", "40", "20", "20"]
+        the_map.write_text(map_header + "\n" + ",".join(values) + "\n")
+        return "game_data_01.csv row 0 (line 2): the human (P2) at (52, 50) stands inside an obstacle"
+    if case == "human in the goal before the end":
+        values[0:2] = ["42", "40"]  # the goal's centre (52, 50): where the human stands from row 0 on
+        the_map.write_text(map_header + "\n" + ",".join(values) + "\n")
+        return "game_data_01.csv row 0 (line 2): the human (P2) is 0.0 from the goal centre (52, 50), inside the goal"
     if case == "two map rows":
         the_map.write_text("\n".join([map_header, map_row, map_row]) + "\n")
         return "map_data_01.csv has 2 map rows"
@@ -165,7 +190,8 @@ BROKEN = [
     "duplicate game number", "game number past int32", "folder named like a game", "player far off the map", "unreadable csv",
     "row cut mid-row", "trailing comma on the rows", "column named twice", "NUL bytes", "NaN written out",
     "both terminal flags", "two map rows", "goal off the map", "obstacle of negative size",
-    "obstacle off the map", "start inside an obstacle",
+    "obstacle off the map", "start inside an obstacle", "players apart at the start", "only P2_ReachedGoal",
+    "a success far from its goal", "human inside an obstacle", "human in the goal before the end",
 ]  # fmt: skip
 
 
@@ -225,7 +251,7 @@ def test_maps_may_hold_any_number_of_obstacles(recorded, tmp_path):
         names = [f"obs_{i}_{f}" for i in range(k) for f in ("x", "y", "width", "height")]
         values = [v for i in range(k) for v in (20 + 35 * i, 250, 30, 30)]
         (folder / f"map_data_{n:02d}.csv").write_text(
-            ",".join(["goal_x", "goal_y", *names]) + "\n" + ",".join(map(str, [200, 100, *values])) + "\n"
+            ",".join(["goal_x", "goal_y", *names]) + "\n" + ",".join(map(str, [104, 94, *values])) + "\n"
         )
     frames, maps, _ = import_recordings(folder, PARAMS)
     assert maps.n_obstacles.tolist() == [0, 10] and maps.loc[1, "obs_9_x"] == 335
