@@ -88,6 +88,11 @@ def check_widths(text: str, path: Path) -> None:
     trailing commas of the header alone are allowed."""
     rows = csv.reader(io.StringIO(text), skipinitialspace=True)
     header = [h.strip() for h in next((f for f in rows if "".join(f).strip()), [])]  # blank lines first
+    if header and header[0].lower().startswith("sep=") and not any(header[1:]):  # "sep=," reads as 2 fields
+        raise GuidepipeError(
+            f"{path} line {rows.line_num} is '{','.join(header)}', a spreadsheet's separator hint, not the header of the "
+            "recorded format. Remove that line (or export the file again without it)."
+        )
     named = len(header)
     while named and not header[named - 1]:
         named -= 1
@@ -175,8 +180,13 @@ def _numbered(directory: Path, pattern: re.Pattern, kind: str) -> dict[int, Path
         if not m:
             continue
         if not path.is_file():
+            what = (
+                f"is a link to {path.readlink()}, which does not exist"
+                if path.is_symlink()
+                else "is not a file (a folder?)"
+            )
             raise GuidepipeError(
-                f"{path} is not a file (a folder?); every {kind}_NN.csv must be a CSV file. Rename or remove it."
+                f"{path} {what}; every {kind}_NN.csv must be a CSV file. Rename or remove it."
             )
         n = int(m.group(1))
         if n > EPISODE_MAX:  # stored as an int32 episode id: a larger number would wrap onto another game's

@@ -135,6 +135,12 @@ def _break(folder: Path, case: str, header: str) -> str:
         if case == "NaN written out":
             return "game_data_01.csv row 0 (line 2), column P2_X: 'NaN' is not a number"
         return "game_data_01.csv row 2 (line 4): the last row sets both P1_ReachedGoal and P2_Crashed"
+    if case == "separator hint line":  # as a spreadsheet exports
+        game.write_text("sep=,\n" + "\n".join(lines) + "\n")
+        return "game_data_01.csv line 1 is 'sep=,', a spreadsheet's separator hint"
+    if case == "dangling link":
+        (folder / "game_data_02.csv").symlink_to(folder / "gone" / "game_data_02.csv")
+        return "game_data_02.csv is a link to"
     if case == "players apart at the start":  # the file's first rows cut off
         cells = lines[1].split(",")
         cells[6] = "62"  # the human 12 right of the guide, which did not move in row 0
@@ -192,6 +198,7 @@ BROKEN = [
     "both terminal flags", "two map rows", "goal off the map", "obstacle of negative size",
     "obstacle off the map", "start inside an obstacle", "players apart at the start", "only P2_ReachedGoal",
     "a success far from its goal", "human inside an obstacle", "human in the goal before the end",
+    "separator hint line", "dangling link",
 ]  # fmt: skip
 
 
