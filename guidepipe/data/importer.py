@@ -15,7 +15,9 @@ the raw schema, and why (measured on the 80 shared games):
 - The human's action is derived from its motion (its labels 2 and 3 are swapped). The exception is
   the collision frame: the move into the obstacle is not applied, so there is no motion, but the
   (swapped) label is the move that ended the game, and in 3 of the 9 such frames the guide was
-  dragged exactly that way. There the action is the swapped label.
+  dragged exactly that way. There the action is the swapped label, or the plain one (the guide's
+  codes) in a dataset whose vertical moves agree more often with that reading: a recorder without
+  the quirk.
 - The guide's action is its label ``P1_Direction``; ``dragged`` marks frames whose guide motion is
   not zero and differs from that label; ``robot_bumped`` is ``P1_Crashed``.
 - ``success`` is the last row's ``P1_ReachedGoal``; a game that ends without it ends in a human
@@ -59,6 +61,9 @@ GAME_COLUMNS = (
     "P2_Crashed",
 )
 HUMAN_LABEL_ACTION = np.array([LEFT, RIGHT, DOWN, UP, STAY])  # the human's codes 2 and 3 are swapped
+PLAIN_LABEL_ACTION = np.array(
+    [LEFT, RIGHT, UP, DOWN, STAY]
+)  # the guide's codes (a recorder without the quirk)
 # File names as any case (game_data_07.CSV, as some tools export): the number is what pairs them.
 GAME_RE = re.compile(r"game_data_(\d+)\.csv$", re.IGNORECASE)
 MAP_RE = re.compile(r"map_data_(\d+)\.csv$", re.IGNORECASE)
@@ -439,9 +444,11 @@ def import_game(
     obstacles: np.ndarray | None = None,
     goal: np.ndarray | None = None,
     map_path: Path | None = None,
+    plain_codes: bool = False,
 ) -> tuple[pd.DataFrame, dict[str, int]]:
     """Frames of one game in the raw schema, and its label/motion statistics. With the map's
-    ``obstacles`` (K,4) and ``goal`` centre, a game that does not fit its map raises (check_map_fit)."""
+    ``obstacles`` (K,4) and ``goal`` centre, a game that does not fit its map raises (check_map_fit).
+    ``plain_codes``: the human's codes 2 and 3 mean up and down as the guide's (not swapped)."""
     raw = read_csv(game_path)
     g = numeric(raw, GAME_COLUMNS, game_path)
     if len(g) == 0:
@@ -474,7 +481,9 @@ def import_game(
         check_map_fit(human, g["P1_ReachedGoal"].iloc[-1] == 1, goal, obstacles, params, game_path, map_path)
 
     robot_action = g["P1_Direction"].to_numpy().astype(np.int8)
-    human_label = HUMAN_LABEL_ACTION[g["P2_Direction"].to_numpy().astype(int)]
+    codes = g["P2_Direction"].to_numpy().astype(int)
+    human_label = (PLAIN_LABEL_ACTION if plain_codes else HUMAN_LABEL_ACTION)[codes]
+    vertical = np.isin(human_motion, (UP, DOWN))  # where the two readings of the codes differ
     collided = (g["P2_Crashed"].to_numpy() == 1) & (human_motion == STAY)
     human_action = np.where(collided, human_label, human_motion).astype(np.int8)
     dragged = (robot_motion != STAY) & (robot_motion != robot_action)
@@ -503,6 +512,10 @@ def import_game(
         "human_collision_frames": int(collided.sum()),
         "robot_label_motion_disagreements": int((robot_motion != robot_action).sum()),
         "both_labels_none": int(((g["P1_Direction"] == STAY) & (g["P2_Direction"] == STAY)).sum()),
+        "human_vertical_moves_plain_codes": int((PLAIN_LABEL_ACTION[codes] == human_motion)[vertical].sum()),
+        "human_vertical_moves_swapped_codes": int(
+            (HUMAN_LABEL_ACTION[codes] == human_motion)[vertical].sum()
+        ),
     }
     return frames, stats
 
@@ -524,15 +537,10 @@ def import_recordings(
     when ``limit`` > 0); raises on the first broken file."""
     directory = Path(directory)
     games = find_games(directory, limit)
-    frames, goals, obstacles, totals = [], [], [], {}
-    for files in games:
-        goal, obs = read_map(files.map, params)
-        game, stats = import_game(files.number, files.game, params, obs, goal, files.map)
-        frames.append(game)
-        goals.append(goal)
-        obstacles.append(obs)
-        for key, value in stats.items():
-            totals[key] = totals.get(key, 0) + value
+    frames, goals, obstacles, totals = _import_games(games, params, plain_codes=False)
+    plain = totals["human_vertical_moves_plain_codes"] > totals["human_vertical_moves_swapped_codes"]
+    if plain:  # a recorder without the shared recordings' swap: read every game's codes as the guide's
+        frames, goals, obstacles, totals = _import_games(games, params, plain_codes=True)
     k = max(max(len(o) for o in obstacles), 1)
     padded = np.zeros((len(games), k, 4))
     mask = np.zeros((len(games), k), dtype=bool)
@@ -540,5 +548,24 @@ def import_recordings(
         padded[i, : len(o)], mask[i, : len(o)] = o, True
     numbers = np.array([f.number for f in games])
     maps = schema.maps_frame(numbers, np.stack(goals), padded, mask)
-    summary = {"games": len(games), **totals, "input_hash": input_hash(directory, games)}
+    summary = {"games": len(games), **totals, "human_codes": "plain" if plain else "swapped"}
+    summary["input_hash"] = input_hash(directory, games)
     return pd.concat(frames, ignore_index=True), maps, summary
+
+
+def _import_games(
+    games: list[GameFiles], params: EnvParams, plain_codes: bool
+) -> tuple[list, list, list, dict]:
+    """Frames, goal centres and obstacles of each game, and the sums of their statistics. The human's
+    codes are read one way for the whole dataset: a recorder either swaps them or not, and a game's
+    own vertical moves may be too few to tell (its collision frame is the only one read by code)."""
+    frames, goals, obstacles, totals = [], [], [], {}
+    for files in games:
+        goal, obs = read_map(files.map, params)
+        game, stats = import_game(files.number, files.game, params, obs, goal, files.map, plain_codes)
+        frames.append(game)
+        goals.append(goal)
+        obstacles.append(obs)
+        for key, value in stats.items():
+            totals[key] = totals.get(key, 0) + value
+    return frames, goals, obstacles, totals

@@ -201,6 +201,12 @@ def print_summary(console: Console, manifest: dict, seconds: float) -> None:
             f"{imp['human_move_label_without_motion']}, of them collision frames: {imp['human_collision_frames']}); "
             f"guide label vs motion: {imp['robot_label_motion_disagreements']}; both labels 'none': {imp['both_labels_none']}"
         )
+        if imp.get("human_codes") == "plain":  # the shared recordings swap the human's codes 2 and 3
+            console.print(
+                f"  note: the human's codes 2 and 3 read as the guide's (up, down), not swapped as in the shared "
+                f"recordings: {imp['human_vertical_moves_plain_codes']} of its vertical moves agree with that reading, "
+                f"{imp['human_vertical_moves_swapped_codes']} with the swapped one; the collision frames' actions use it"
+            )
 
 
 def run(cfg: DictConfig, tracker: Tracker) -> dict:

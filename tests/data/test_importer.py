@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from guidepipe.data import keys
@@ -263,6 +264,27 @@ def test_maps_may_hold_any_number_of_obstacles(recorded, tmp_path):
     frames, maps, _ = import_recordings(folder, PARAMS)
     assert maps.n_obstacles.tolist() == [0, 10] and maps.loc[1, "obs_9_x"] == 335
     assert frames.groupby("episode").size().tolist() == [6, 6]
+
+
+def test_a_recorder_without_the_swapped_human_codes_gives_the_same_frames(games, tmp_path):
+    # The shared recordings swap the human's codes 2 and 3; a recorder that does not would otherwise
+    # get its collision frames' actions reversed (the one place the code, not the motion, decides).
+    plain = tmp_path / "plain"
+    plain.mkdir()
+    for path in sorted(games.iterdir()):
+        text = path.read_text()
+        if path.name.startswith("game_data"):
+            lines = text.splitlines()
+            rows = [ln.split(",") for ln in lines[1:]]
+            for cells in rows:
+                cells[8] = {"2": "3", "3": "2"}.get(cells[8], cells[8])  # P2_Direction
+            text = "\n".join([lines[0]] + [",".join(cells) for cells in rows]) + "\n"
+        (plain / path.name).write_text(text)
+    frames, maps, summary = import_recordings(games, PARAMS)
+    frames2, maps2, summary2 = import_recordings(plain, PARAMS)
+    pd.testing.assert_frame_equal(frames, frames2)
+    assert summary["human_codes"] == "swapped" and summary2["human_codes"] == "plain"
+    assert summary2["human_collision_frames"] == 1 and summary2["human_label_motion_disagreements"] == 1
 
 
 def test_dragged_guide_moves_one_step_so_a_drag_is_not_a_jump(games):
