@@ -61,9 +61,8 @@ GAME_COLUMNS = (
     "P2_Crashed",
 )
 HUMAN_LABEL_ACTION = np.array([LEFT, RIGHT, DOWN, UP, STAY])  # the human's codes 2 and 3 are swapped
-PLAIN_LABEL_ACTION = np.array(
-    [LEFT, RIGHT, UP, DOWN, STAY]
-)  # the guide's codes (a recorder without the quirk)
+# The guide's codes, which a recorder without the quirk also gives the human.
+PLAIN_LABEL_ACTION = np.array([LEFT, RIGHT, UP, DOWN, STAY])
 # File names as any case (game_data_07.CSV, as some tools export): the number is what pairs them.
 GAME_RE = re.compile(r"game_data_(\d+)\.csv$", re.IGNORECASE)
 MAP_RE = re.compile(r"map_data_(\d+)\.csv$", re.IGNORECASE)
@@ -483,7 +482,7 @@ def import_game(
     robot_action = g["P1_Direction"].to_numpy().astype(np.int8)
     codes = g["P2_Direction"].to_numpy().astype(int)
     human_label = (PLAIN_LABEL_ACTION if plain_codes else HUMAN_LABEL_ACTION)[codes]
-    vertical = np.isin(human_motion, (UP, DOWN))  # where the two readings of the codes differ
+    up_down = np.isin(human_motion, (UP, DOWN))  # where the two readings of the codes differ
     collided = (g["P2_Crashed"].to_numpy() == 1) & (human_motion == STAY)
     human_action = np.where(collided, human_label, human_motion).astype(np.int8)
     dragged = (robot_motion != STAY) & (robot_motion != robot_action)
@@ -512,10 +511,8 @@ def import_game(
         "human_collision_frames": int(collided.sum()),
         "robot_label_motion_disagreements": int((robot_motion != robot_action).sum()),
         "both_labels_none": int(((g["P1_Direction"] == STAY) & (g["P2_Direction"] == STAY)).sum()),
-        "human_vertical_moves_plain_codes": int((PLAIN_LABEL_ACTION[codes] == human_motion)[vertical].sum()),
-        "human_vertical_moves_swapped_codes": int(
-            (HUMAN_LABEL_ACTION[codes] == human_motion)[vertical].sum()
-        ),
+        "human_vertical_moves_plain_codes": int((PLAIN_LABEL_ACTION[codes] == human_motion)[up_down].sum()),
+        "human_vertical_moves_swapped_codes": int((HUMAN_LABEL_ACTION[codes] == human_motion)[up_down].sum()),
     }
     return frames, stats
 
