@@ -386,6 +386,16 @@ def check_positions(g: pd.DataFrame, path: Path, params: EnvParams) -> None:
             )
 
 
+def first_inside(points: np.ndarray, radius: float, obstacles: np.ndarray) -> int | None:
+    """Index of the first of ``points`` (n,2) whose disc of ``radius`` overlaps one of ``obstacles``
+    (K,4); None if none does (or there are no obstacles)."""
+    if not len(obstacles):
+        return None
+    rects = np.broadcast_to(obstacles, (len(points), *obstacles.shape))
+    inside = geometry.disc_hits_rects(points, radius, rects, np.ones(rects.shape[:2], dtype=bool))
+    return int(np.flatnonzero(inside)[0]) if inside.any() else None
+
+
 def check_map_fit(
     human: np.ndarray,
     success: bool,
@@ -406,17 +416,12 @@ def check_map_fit(
         "Check that the map file belongs to this game and gives obstacles and goal by their top-left "
         "corners (the goal is the 20 x 20 square whose centre is +10, +10)"
     )
-    if len(obstacles):
-        rects = np.broadcast_to(obstacles, (len(human), *obstacles.shape))
-        inside = geometry.disc_hits_rects(
-            human, params.radius - FIT_SLACK, rects, np.ones(rects.shape[:2], dtype=bool)
+    k = first_inside(human, params.radius - FIT_SLACK, obstacles)
+    if k is not None:
+        raise GuidepipeError(
+            f"{path} {_line(k)}: the human (P2) at ({human[k, 0]:g}, {human[k, 1]:g}) stands inside an obstacle "
+            f"of {where} (player radius {params.radius:g}), which a recorded player never does. {fix}."
         )
-        if inside.any():
-            k = int(np.flatnonzero(inside)[0])
-            raise GuidepipeError(
-                f"{path} {_line(k)}: the human (P2) at ({human[k, 0]:g}, {human[k, 1]:g}) stands inside an obstacle "
-                f"of {where} (player radius {params.radius:g}), which a recorded player never does. {fix}."
-            )
     distance = np.linalg.norm(human - goal, axis=1)
     radius = params.goal_radius
     early = np.flatnonzero(distance[:-1] < radius - FIT_SLACK)
@@ -463,15 +468,11 @@ def import_game(
     step = params.step_size
     robot, human = g[["P1_X", "P1_Y"]].to_numpy(), g[["P2_X", "P2_Y"]].to_numpy()
     start = start_spot(g, step)
-    if obstacles is not None and len(obstacles):
-        hit = geometry.disc_hits_rects(
-            start[None], params.radius, obstacles[None], np.ones((1, len(obstacles)), bool)
+    if obstacles is not None and first_inside(start[None], params.radius, obstacles) is not None:
+        raise GuidepipeError(
+            f"{game_path}: the players' start spot ({start[0]:g}, {start[1]:g}) overlaps an obstacle of its map "
+            f"file (player radius {params.radius:g}). Check that the map file belongs to this game."
         )
-        if hit[0]:
-            raise GuidepipeError(
-                f"{game_path}: the players' start spot ({start[0]:g}, {start[1]:g}) overlaps an obstacle of its map "
-                f"file (player radius {params.radius:g}). Check that the map file belongs to this game."
-            )
     robot_before = np.vstack([start, robot[:-1]])
     human_before = np.vstack([start, human[:-1]])
     robot_motion = motion_actions(robot - robot_before, step, game_path, "guide (P1)")
