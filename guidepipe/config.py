@@ -48,7 +48,7 @@ class HumanConfig:
     name: str = "epsilon_follow"
     epsilon: float = 0.12
     follow_steps: int = 3
-    taut_margin: float = 0.5
+    taut_margin: float | None = None  # null: env step_size / 4 (DESIGN.md section 3)
     hesitate: float = 0.0
     pull_away: float = 0.0
 

@@ -138,7 +138,11 @@ RULES: tuple[Rule, ...] = (
     within("human.hesitate", 0, 1, "probability of ignoring a taut leash"),
     within("human.pull_away", 0, 1, "probability of stepping away from the pull"),
     at_least("human.follow_steps", 0, integer=True),
-    at_least("human.taut_margin", 0),
+    Rule(
+        "human.taut_margin",
+        lambda v, _: v is None or (_number(v, False) and v >= 0),
+        "a number >= 0, or null for the env's step_size / 4",
+    ),
     Rule(
         "agent.agents",
         lambda v, _: len(v) > 0,

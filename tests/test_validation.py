@@ -46,8 +46,9 @@ def test_every_experiment_is_checked():
 
 def test_every_rule_names_a_key_of_the_schema():
     cfg = compose("collect", [])
-    for rule in RULES:  # a typo in the table would silently check nothing
-        assert OmegaConf.select(cfg, rule.key.replace("[]", ".0")) is not None, rule.key
+    absent = object()
+    for rule in RULES:  # a typo in the table would silently check nothing (a key may hold null)
+        assert OmegaConf.select(cfg, rule.key.replace("[]", ".0"), default=absent) is not absent, rule.key
 
 
 BAD = [

@@ -2,6 +2,6 @@
 name: epsilon_follow
 epsilon: 0.12
 follow_steps: 3
-taut_margin: 0.5
+taut_margin: null  # the leash is taut at leash - taut_margin; null: step_size / 4 (0.5 at step 2)
 hesitate: 0.0
 pull_away: 0.0

@@ -205,7 +205,7 @@ class ScriptedGuide:
         gap = np.where(info["robot_bumped"].reshape(n, k), np.inf, gap)
         if self.pull_check:
             rel = after.robot - after.human
-            taut = np.einsum("ij,ij->i", rel, rel) >= (p.leash - p.human.taut_margin) ** 2
+            taut = np.einsum("ij,ij->i", rel, rel) >= p.taut_length**2
             axis = toward(rel).reshape(n, k)
             unsafe = ~_axis_ok(acceptable, axis)
             deciding = (state.follow_left <= 1)[:, None] & (best != STAY)[:, None]
@@ -221,7 +221,7 @@ class ScriptedGuide:
         reach), take the move that tightens the leash most along an acceptable pull axis instead."""
         n, p, k = state.batch_size, self.params, N_ACTIONS
         rel0 = state.robot - state.human
-        slack = np.einsum("ij,ij->i", rel0, rel0) < (p.leash - p.human.taut_margin) ** 2
+        slack = np.einsum("ij,ij->i", rel0, rel0) < p.taut_length**2
         # Keep tightening once started: the target's pull would just bring the robot back.
         stuck = ((action == STAY) | self.tightening) & (pred == STAY) & slack
         rel = after.robot - after.human

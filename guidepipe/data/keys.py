@@ -36,7 +36,17 @@ def sections(cfg: DictConfig, names: tuple[str, ...]) -> dict[str, Any]:
     out = {name: OmegaConf.to_container(cfg[name], resolve=True) for name in names}
     if "collect" in out and out["collect"].get("source") == "import":
         out["collect"]["path"] = canonical_input(cfg, out["collect"]["path"])
+    if "human" in out:  # the human of the collected games plays on collect_env
+        out["human"] = resolved_human(out["human"], cfg.collect_env.step_size)
     return out
+
+
+def resolved_human(human: dict, step_size: float) -> dict:
+    """The human section with ``taut_margin: null`` as the value it stands for (``step_size / 4``), so
+    an address names the rules, whichever way they were spelt."""
+    if human.get("taut_margin") is None:
+        return {**human, "taut_margin": step_size / 4}
+    return human
 
 
 def canonical_input(cfg: DictConfig, path: str) -> str:

@@ -63,20 +63,29 @@ def make_params(env: str = "paper", **overrides: Any) -> EnvParams:
 
 
 def _representation(
-    name: str | None, params: EnvParams, history: int = 0, options: dict | None = None, checkpoint=None
+    name: str | None,
+    params: EnvParams,
+    history: int = 0,
+    options: dict | None = None,
+    checkpoint=None,
+    dataset=None,
 ):
     """The features: ``name`` with the default ``repr`` options, ``options`` over them and ``history``;
-    or, with ``checkpoint``, the representation that checkpoint was trained on."""
+    or, with ``checkpoint`` or ``dataset``, the representation that checkpoint was trained on or that
+    processed dataset was built with."""
     from guidepipe.errors import ConfigError
     from guidepipe.representations import build
     from guidepipe.representations.base import Options
 
-    if checkpoint is not None:
-        if name is not None or history or options:
+    if checkpoint is not None or dataset is not None:
+        given = "checkpoint=" if checkpoint is not None else "dataset="
+        if name is not None or history or options or (checkpoint is not None and dataset is not None):
             raise ConfigError(
-                "GuideLeashEnv: checkpoint= brings the representation it was trained on; drop repr=, "
-                "history= and repr_options=."
+                f"GuideLeashEnv: {given} brings its own representation; drop repr=, history=, "
+                "repr_options= (and give only one of checkpoint= and dataset=)."
             )
+        if dataset is not None:
+            return _dataset_representation(dataset, params)
         from guidepipe.agents.learned import checkpoint_representation  # torch: only for a checkpoint
 
         return checkpoint_representation(checkpoint, params)
@@ -97,6 +106,28 @@ def _representation(
     return build({**defaults, **(options or {}), "name": name, "history": history}, params)
 
 
+def _dataset_representation(dataset, params: EnvParams):
+    """The representation a processed dataset (its folder, or its meta.json) was built with: the same
+    options and the data's own geometry (goal radius, leash), so online features equal its obs.npy."""
+    from pathlib import Path
+
+    from guidepipe.data.raw import read_manifest
+    from guidepipe.representations import from_meta
+
+    folder = Path(dataset)
+    folder = folder.parent if folder.name == "meta.json" else folder
+    if not folder.is_dir():
+        from guidepipe.errors import ConfigError
+
+        raise ConfigError(
+            f"GuideLeashEnv: dataset={dataset} is not a folder; give a processed dataset's folder, "
+            "data/processed/<name>-<repr>-<hash>/ (guidepipe preprocess makes it)."
+        )
+    return from_meta(
+        read_manifest(folder, kind="processed", name="meta.json").get("representation", {}), params
+    )
+
+
 def _preset_options(name: str) -> dict:
     """The options ``conf/repr/<name>.yaml`` sets (lidar: the route hint on), so ``repr="lidar"`` gives
     the pipeline's lidar features; none when conf/ is not beside the package (a wheel install)."""
@@ -109,6 +140,18 @@ def _preset_options(name: str) -> dict:
         return {}
     preset = OmegaConf.to_container(OmegaConf.load(path))
     return {k: v for k, v in preset.items() if k not in ("name", "history")}
+
+
+def _check_slots(rep, n_obstacles: int) -> None:
+    """World and egocentric features hold ``max_obstacles`` obstacles: refuse maps with more up front."""
+    slots = getattr(rep.options, "max_obstacles", None)
+    if "max_obstacles" in rep.uses and n_obstacles > slots:
+        from guidepipe.errors import ConfigError
+
+        raise ConfigError(
+            f"GuideLeashEnv: maps with {n_obstacles} obstacles, but {rep.name} features hold "
+            f"max_obstacles={slots}; pass repr_options={{'max_obstacles': {n_obstacles}}} (or fewer n_obstacles)."
+        )
 
 
 def _observation_space(rep, params: EnvParams) -> spaces.Box:
@@ -149,6 +192,7 @@ class GuideLeashEnv(gymnasium.Env):
         history: int = 0,
         repr_options: dict | None = None,
         checkpoint: str | None = None,
+        dataset: str | None = None,
         **overrides: Any,
     ):
         if render_mode not in (None, *self.metadata["render_modes"]):
@@ -156,7 +200,8 @@ class GuideLeashEnv(gymnasium.Env):
         self.params = make_params(env, **overrides)
         self.n_obstacles = self.params.n_obstacles if n_obstacles is None else int(n_obstacles)
         self.render_mode = render_mode
-        self.representation = _representation(repr, self.params, history, repr_options, checkpoint)
+        self.representation = _representation(repr, self.params, history, repr_options, checkpoint, dataset)
+        _check_slots(self.representation, self.n_obstacles)
         from guidepipe.representations.history import PastPositions
 
         self.past = PastPositions(self.representation.options.history)
@@ -168,16 +213,32 @@ class GuideLeashEnv(gymnasium.Env):
         """A new solvable map; ``options={"map": (start, goal, obstacles (K,4))}`` plays a given one."""
         super().reset(seed=seed)
         if options and "map" in options:
-            start, goal, obstacles = (np.asarray(a, dtype=np.float64) for a in options["map"])
-            self.state = _games([start], [goal], [obstacles.reshape(-1, 4)])
+            self.state = self._given_map(options["map"])
         else:
             self.state = _draw_maps(self.params, self.n_obstacles, self.np_random, 1)
         self.past.reset(self.state)
         return self._obs(), self._info({})
 
+    def _given_map(self, game) -> State:
+        """The game ``(start, goal, obstacles)`` of ``reset(options={"map": ...})``, checked as drawn maps are."""
+        from guidepipe.env.maps import map_problem
+
+        start, goal, obstacles = (np.asarray(a, dtype=np.float64) for a in game)
+        obstacles = obstacles.reshape(-1, 4) if obstacles.size % 4 == 0 else obstacles
+        problem = map_problem(self.params, start, goal, obstacles)
+        if problem is not None:
+            raise ValueError(f"GuideLeashEnv.reset: the given map cannot be played: {problem}.")
+        _check_slots(self.representation, len(obstacles))
+        return _games([start], [goal], [obstacles])
+
     def step(self, action):
         if self.state is None:
             raise RuntimeError("GuideLeashEnv.step() called before reset().")
+        if self.state.done[0]:
+            raise RuntimeError(
+                "GuideLeashEnv.step() called after the game ended (terminated or truncated); call reset() "
+                "for a new game."
+            )
         action = np.array([np.asarray(action).item()], dtype=np.int64)  # an int, or a policy's (1,) array
         if not 0 <= action[0] < N_ACTIONS:
             raise ValueError(f"action {int(action[0])} is outside Discrete({N_ACTIONS}).")

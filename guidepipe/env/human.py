@@ -35,7 +35,7 @@ def human_policy(
     u_variant = rng.random(n)
 
     rel = state.robot - state.human
-    taut = rel[:, 0] * rel[:, 0] + rel[:, 1] * rel[:, 1] >= (params.leash - hp.taut_margin) ** 2
+    taut = rel[:, 0] * rel[:, 0] + rel[:, 1] * rel[:, 1] >= params.taut_length**2
     pull = toward(rel)
     if hp.pull_away > 0:  # (np.take: fancy indexing is several times slower at batch 4096)
         pull = np.where(u_variant < hp.pull_away, np.take(OPPOSITE, pull), pull)
@@ -62,7 +62,7 @@ def human_policy(
 def leash_move(params: EnvParams, state: State) -> np.ndarray:
     """The human model's move without its random part: keep following, else answer a taut leash."""
     rel = state.robot - state.human
-    taut = np.einsum("ij,ij->i", rel, rel) >= (params.leash - params.human.taut_margin) ** 2
+    taut = np.einsum("ij,ij->i", rel, rel) >= params.taut_length**2
     return np.where(state.follow_left > 0, state.follow_action, np.where(taut, toward(rel), STAY))
 
 

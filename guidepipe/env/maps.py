@@ -84,6 +84,27 @@ def is_solvable(params: EnvParams, start: np.ndarray, goal: np.ndarray, obstacle
     return bool(np.any(near_goal & (labels == labels[i, j])))
 
 
+def map_problem(params: EnvParams, start: np.ndarray, goal: np.ndarray, obstacles: np.ndarray) -> str | None:
+    """What makes a given map unplayable under ``params`` (words), or None: the rules ``sample_map``
+    draws by (a free start on the map, a goal on the map farther than ``goal_radius``, a free path)."""
+    if start.shape != (2,) or goal.shape != (2,) or obstacles.ndim != 2 or obstacles.shape[1] != 4:
+        return (
+            f"start and goal must be (x, y) pairs and obstacles (K, 4) rows of x, y, w, h; got shapes "
+            f"{start.shape}, {goal.shape} and {obstacles.shape}"
+        )
+    if not np.isfinite(np.concatenate([start, goal, obstacles.ravel()])).all():
+        return "the map holds a value that is not a finite number"
+    if not free_lattice(params, start[:1], start[1:], obstacles)[0, 0]:
+        return f"the start {start.tolist()} puts the players' discs inside an obstacle or off the map"
+    if not (0 <= goal[0] <= params.width and 0 <= goal[1] <= params.height):
+        return f"the goal {goal.tolist()} is off the {params.width:g}x{params.height:g} map"
+    if np.hypot(*(goal - start)) <= params.goal_radius:
+        return f"the start is within the goal radius ({params.goal_radius:g}) of the goal, so the game is won at once"
+    if not is_solvable(params, start, goal, obstacles):
+        return "no free path leads the human's disc from the start to the goal"
+    return None
+
+
 def _free_point(params: EnvParams, obstacles: np.ndarray, rng: np.random.Generator) -> np.ndarray | None:
     r = params.radius
     high_x, high_y = int(params.width - r), int(params.height - r)

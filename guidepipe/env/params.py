@@ -33,7 +33,9 @@ class HumanParams:
 
     epsilon: float = 0.12  # probability of a uniformly random action
     follow_steps: int = 3  # extra steps taken toward the robot after feeling a taut leash
-    taut_margin: float = 0.5  # leash counts as taut at ``leash - taut_margin`` (step / 4)
+    # The leash counts as taut at ``leash - taut_margin``; None: ``step_size / 4`` (DESIGN.md section 3),
+    # so it follows the step (0.5 at the paper's step of 2). Read it as ``EnvParams.taut_length``.
+    taut_margin: float | None = None
     hesitate: float = 0.0  # probability of ignoring a taut leash for one step
     pull_away: float = 0.0  # probability of stepping away from the robot instead of toward it
 
@@ -57,6 +59,12 @@ class EnvParams:
     gamma: float = 0.99
     rewards: RewardWeights = field(default_factory=RewardWeights)
     human: HumanParams = field(default_factory=HumanParams)
+
+    @property
+    def taut_length(self) -> float:
+        """The leash length from which the human feels the pull (``leash - taut_margin``)."""
+        margin = self.human.taut_margin
+        return self.leash - (self.step_size / 4 if margin is None else margin)
 
 
 def obstacle_sides(params: EnvParams) -> tuple[int, int]:

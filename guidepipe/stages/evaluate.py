@@ -16,7 +16,7 @@ from rich.console import Console
 
 from guidepipe.config import env_params, no_map_error
 from guidepipe.data.atomic import atomic_dir
-from guidepipe.data.keys import digest
+from guidepipe.data.keys import digest, resolved_human
 from guidepipe.env.human import COLLISION_CAUSES
 from guidepipe.env.maps import NoSolvableMapError
 from guidepipe.env.params import SIMULATOR_VERSION
@@ -289,6 +289,7 @@ def _cache_dir(cfg: DictConfig, agents: dict) -> Path:
     """Results are addressed by what they depend on: env, human, suites, agent settings and the
     bytes of every learned agent's checkpoint (so a retrained agent is played again)."""
     sections = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("env", "human")}
+    sections["human"] = resolved_human(sections["human"], cfg.env.step_size)
     # reuse and workers change how results are got, not what they are
     sections["evaluate"] = {
         k: v for k, v in OmegaConf.to_container(cfg.evaluate).items() if k not in ("reuse", "workers")

@@ -8,6 +8,7 @@ import shlex
 import numpy as np
 import pytest
 
+from guidepipe import representations
 from guidepipe.data import keys, processed
 from guidepipe.data.idle import idle_mask
 from guidepipe.data.processed import load_processed
@@ -139,6 +140,36 @@ def test_preprocess_features_equal_the_online_path(pre_cfg):
     rep = representations.build(cfg.repr, env_params(cfg.collect_env, cfg.human))
     at = np.flatnonzero((ds.transitions.episode == 2).to_numpy() & (ds.transitions.t == 10).to_numpy())[0]
     np.testing.assert_array_equal(ds.obs[at], rep(state)[0])
+
+
+@pytest.mark.parametrize("name", ["lidar", "pixel"])
+def test_the_gym_env_on_a_dataset_gives_its_features_on_the_papers_rules(pre_cfg, name):
+    """Data collected at goal radius 12.5, played on env=paper (37.5): dataset= keeps the data's goal
+    disc in the features, where repr= would draw the paper's."""
+    from guidepipe.data.raw import maps_arrays
+    from guidepipe.env.gym import GuideLeashEnv
+
+    cfg = pre_cfg(f"repr={name}")
+    preprocess.run(cfg, NullTracker())
+    ds = load_processed(cfg)
+    env = GuideLeashEnv(env="paper", dataset=str(keys.processed_dir(cfg)))
+    assert env.params.goal_radius == 37.5 and env.representation.geometry.goal_radius == 12.5
+    raw = read_raw(keys.raw_dir(cfg))
+    ids, goal, obstacles, mask = maps_arrays(raw.maps)
+    kept = raw.frames.set_index(["episode", "t"]).loc[
+        list(zip(ds.transitions.episode, ds.transitions.t, strict=True))
+    ]
+    episode = np.searchsorted(ids, ds.transitions.episode.to_numpy())  # each row's map
+    state = representations.states_from_arrays(
+        kept[["robot_x", "robot_y"]].to_numpy(), kept[["human_x", "human_y"]].to_numpy(),
+        goal[episode], obstacles[episode], mask[episode],
+    )  # fmt: skip
+    np.testing.assert_array_equal(env.features(state), np.asarray(ds.obs))
+    own = GuideLeashEnv(env="paper", repr=name)  # the paper's goal disc: other features for the same states
+    assert not np.array_equal(own.features(state), np.asarray(ds.obs))
+    assert env.observation_space.shape == ds.obs.shape[1:]
+    with pytest.raises(GuidepipeError, match="dataset="):
+        GuideLeashEnv(dataset=str(keys.processed_dir(cfg)), repr=name)
 
 
 def test_interrupted_preprocess_leaves_nothing_complete(pre_cfg, monkeypatch):

@@ -184,3 +184,15 @@ def test_a_rollout_counts_each_collision_once_with_its_cause():
     rollout = play(BaselineAgent(), make_suite(EnvParams(), 3, 200, seed=7))
     assert rollout.human_collision.any()
     np.testing.assert_array_equal(rollout.collision_cause > 0, rollout.human_collision)
+
+
+def test_the_taut_margin_follows_the_step_unless_set():
+    """DESIGN.md section 3: taut at ``L - step/4``; an explicit human.taut_margin overrides it."""
+    rng = np.random.default_rng(0)
+    coarse = EnvParams(step_size=4.0, human=HumanParams(epsilon=0.0))
+    assert coarse.taut_length == 49.0 and params(epsilon=0.0).taut_length == 49.5
+    assert human_policy(coarse, games((149.0, 100), (100, 100)), rng)[0][0] == RIGHT
+    assert human_policy(coarse, games((148.9, 100), (100, 100)), rng)[0][0] == STAY
+    fixed = EnvParams(step_size=4.0, human=HumanParams(epsilon=0.0, taut_margin=0.5))
+    assert fixed.taut_length == 49.5
+    assert human_policy(fixed, games((149.0, 100), (100, 100)), rng)[0][0] == STAY

@@ -1,0 +1,59 @@
+"""The gymnasium adapter's refusals: a step after the game ended, an unplayable given map, more
+obstacles than the features hold."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from guidepipe.env.gym import GuideLeashEnv
+from guidepipe.errors import ConfigError
+
+OBSTACLE = [[150, 50, 40, 40]]
+
+
+def test_a_step_after_the_game_ended_is_refused():
+    env = GuideLeashEnv(max_steps=3)
+    env.reset(seed=0)
+    ended = [env.step(4)[3] for _ in range(3)]
+    assert ended == [False, False, True]  # truncated at the step limit
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step(4)
+    env.reset(seed=1)
+    env.step(4)  # a new game plays again
+
+
+@pytest.mark.parametrize(
+    "start, goal, obstacles, words",
+    [
+        ([160, 60], [300, 200], OBSTACLE, "inside an obstacle or off the map"),
+        ([-3, 100], [300, 200], OBSTACLE, "inside an obstacle or off the map"),
+        ([100, 100], [120, 110], OBSTACLE, "within the goal radius"),
+        ([100, 100], [450, 200], OBSTACLE, "off the 400x300 map"),
+        ([20, 20], [300, 200], [[0, 40, 400, 20]], "no free path"),
+        ([100, 100], [300, 200], [[150, 50, 40]], "shapes"),
+        ([100, 100], [300, np.nan], OBSTACLE, "not a finite number"),
+    ],
+)
+def test_a_given_map_that_cannot_be_played_is_refused(start, goal, obstacles, words):
+    env = GuideLeashEnv()
+    with pytest.raises(ValueError, match=words):
+        env.reset(seed=0, options={"map": (start, goal, obstacles)})
+
+
+def test_a_playable_given_map_is_played_as_given():
+    env = GuideLeashEnv()
+    env.reset(seed=0, options={"map": ([100, 100], [300, 200], OBSTACLE)})
+    np.testing.assert_array_equal(env.state.human[0], [100, 100])
+    np.testing.assert_array_equal(env.state.obstacles[0], OBSTACLE)
+
+
+@pytest.mark.parametrize("name", ["world", "egocentric"])
+def test_more_obstacles_than_the_features_hold_is_refused_when_made(name):
+    with pytest.raises(ConfigError, match=r"repr_options=\{'max_obstacles': 8\}"):
+        GuideLeashEnv(repr=name, n_obstacles=8)
+    env = GuideLeashEnv(repr=name, n_obstacles=8, repr_options={"max_obstacles": 8})
+    assert env.observation_space.contains(env.reset(seed=0)[0])
+    many = [[20 + 45 * k, 250, 10, 10] for k in range(7)]
+    with pytest.raises(ConfigError, match="max_obstacles"):
+        GuideLeashEnv(repr=name).reset(seed=0, options={"map": ([100, 100], [300, 150], many)})
