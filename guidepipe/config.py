@@ -115,7 +115,7 @@ class CollectConfig:
     path: str = ""  # import: folder with map_data_NN.csv / game_data_NN.csv
     # Empty: every game has collect_env.n_obstacles obstacles; else games split evenly over these counts.
     obstacle_counts: list[int] = field(default_factory=list)
-    max_steps: int = 1000  # scripted: step limit of a collected game (the recordings run up to ~700 frames)
+    max_steps: int = 1000  # scripted: step limit of a collected game (the recordings run up to 1,140 frames)
     skills: list[SkillConfig] = field(default_factory=lambda: list(SKILL_MIXTURE))
 
 

@@ -9,7 +9,7 @@ games: 200
 seed: ${seed}  # the top-level seed=N (0) unless set here
 path: ""
 obstacle_counts: []  # games split evenly over these counts; empty: collect_env.n_obstacles in every game
-max_steps: 1000  # longer than collect_env.max_steps: the recordings run up to ~700 frames
+max_steps: 1000  # longer than collect_env.max_steps: the recordings run up to 1,140 frames (median 220); the manifest's rules.max_steps
 # Skill levels of the scripted guide (guidepipe/agents/scripted.py), mixed per game by weight.
 # pause_prob / pause_len: reaction pauses (both players idle); wrong_move_prob: a random move;
 # clearance (smaller) and carrot_ahead (larger): sloppy corner cutting.

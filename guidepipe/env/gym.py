@@ -13,7 +13,8 @@ last k moves (``repr.history``), remembered by the env across steps; ``repr_opti
 ``repr.*`` options (``{"route": False, "n_rays": 90}``) over those of ``conf/repr/<name>.yaml``, so
 ``repr="lidar"`` is the pipeline's lidar, route hint included. ``checkpoint=path/to/best.pt`` gives exactly
 the features that checkpoint was trained on (its representation, options and training goal radius),
-so a trained policy can be played in the env. The observation Box is the features' range over the
+so a trained policy can be played in the env; ``dataset=data/processed/<dir>`` likewise gives that
+processed dataset's features (for a policy trained on its obs.npy by other code). The observation Box is the features' range over the
 env's states on the maps it draws (``Representation.bounds``): lidar rays in [0, 1], world positions
 in [0, 1] but for a step past the border, pixels 0..255, the route hint within the map's size in
 leashes; a map given to ``reset`` with obstacles off the map can leave it.

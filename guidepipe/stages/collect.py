@@ -17,7 +17,7 @@ data. Pick another ``collect.name`` or delete the folder.
 from __future__ import annotations
 
 import time
-from dataclasses import replace
+from dataclasses import asdict, replace
 
 import numpy as np
 import pandas as pd
@@ -113,7 +113,7 @@ def _sample_maps(params: EnvParams, c: DictConfig) -> Maps:
 
 def collect_scripted(cfg: DictConfig, console: Console) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     c = cfg.collect
-    # Recorded games run up to ~700 frames: collection has its own step limit.
+    # Recorded games run up to 1,140 frames (median 220): collection has its own step limit.
     params = replace(env_params(cfg.collect_env, cfg.human), max_steps=int(c.max_steps))
     if c.games < 1:
         raise GuidepipeError(f"collect.games={c.games}: the scripted source needs at least one game.")
@@ -124,7 +124,15 @@ def collect_scripted(cfg: DictConfig, console: Console) -> tuple[pd.DataFrame, p
     with step_progress(console) as progress:
         frames = play(params, maps, guide, int(c.seed), progress)
     maps_df = schema.maps_frame(np.arange(len(maps)), maps.goal, maps.obstacles, maps.obstacle_mask)
-    return frames, maps_df, {}
+    return frames, maps_df, {"rules": rules(params)}
+
+
+def rules(params: EnvParams) -> dict:
+    """The simulator's parameters the games were played with, as the manifest's ``rules``: the step
+    limit is collect.max_steps (not collect_env.max_steps), the taut margin resolved."""
+    out = asdict(params)
+    out["human"]["taut_margin"] = params.leash - params.taut_length
+    return out
 
 
 def raw_config(cfg: DictConfig) -> dict:

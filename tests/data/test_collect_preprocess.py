@@ -17,7 +17,7 @@ from guidepipe.errors import GuidepipeError
 from guidepipe.stages import collect, preprocess
 from guidepipe.tracking import NullTracker
 
-SMALL = ("collect.games=4", "collect.seed=5", "collect_env.max_steps=80")  # short games keep this file fast
+SMALL = ("collect.games=4", "collect.seed=5", "collect.max_steps=80")  # short games keep this file fast
 # A skill with pauses, so the data has idle frames to remove.
 PAUSING = "collect.skills=[{name:slow,weight:1.0,pause_prob:0.05,pause_len:4,wrong_move_prob:0.05}]"
 
@@ -61,6 +61,20 @@ def test_scripted_frames_follow_the_schema(shared_root, compose_at):
     # Positions are the state before the frame: the next frame starts where this one ended.
     first = f.groupby("episode").head(1)
     assert (first[["robot_x", "robot_y"]].to_numpy() == first[["human_x", "human_y"]].to_numpy()).all()
+
+
+def test_the_manifest_names_the_rules_the_games_were_played_by(shared_root, compose_at):
+    """collect.max_steps (not collect_env.max_steps) is the step limit; the taut margin resolved."""
+    from guidepipe.env.params import EnvParams, HumanParams, RewardWeights
+
+    ds = read_raw(collect.run(compose_at(shared_root, *SMALL, PAUSING), NullTracker())["path"])
+    rules = dict(ds.manifest["rules"])
+    assert rules["max_steps"] == 80 and ds.manifest["config"]["collect_env"]["max_steps"] == 300
+    assert rules["human"]["taut_margin"] == 0.5 and rules["goal_radius"] == 12.5
+    human, rewards = HumanParams(**rules.pop("human")), RewardWeights(**rules.pop("rewards"))
+    params = EnvParams(**rules, human=human, rewards=rewards)
+    longest = ds.frames.groupby("episode").size().max()
+    assert longest <= params.max_steps
 
 
 def test_rerun_reuses_and_a_changed_config_is_refused(compose_cfg, tmp_path):
@@ -242,7 +256,7 @@ def test_a_dataset_whose_frames_are_all_idle_is_refused(compose_cfg, tmp_path):
     named = (*SMALL, "collect.name=idle")
     collect.run(compose_cfg(*named), NullTracker())
     raw = read_raw(keys.raw_dir(compose_cfg(*named)))
-    assert raw.frames["terminal"].any()  # some frames survive idle removal
+    assert (raw.frames["terminal"] | raw.frames["truncated"]).any()  # episode ends survive idle removal
     frames = raw.frames.assign(robot_action=np.int8(STAY), human_action=np.int8(STAY))
     manifest = {k: v for k, v in raw.manifest.items() if k not in ("counts", "content_hash")}
     write_raw(raw.path, frames, raw.maps, manifest)
