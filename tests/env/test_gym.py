@@ -278,7 +278,7 @@ def _vector(num_envs: int, **kwargs):
 
 
 def test_make_vec_gives_the_batched_vector_env():
-    from guidepipe.env.gym import GuideLeashVectorEnv
+    from guidepipe.env.gym_vector import GuideLeashVectorEnv
 
     envs = _vector(6, repr="lidar", env="recordings")
     assert isinstance(envs, GuideLeashVectorEnv)
