@@ -308,7 +308,16 @@ def _hydra_run(stage: str, overrides: list[str], multirun: bool) -> None:
     register_configs()
     task = hydra.main(config_path=str(conf_dir()), config_name="config", version_base="1.3")(run_stage)
     sys.argv = ["guidepipe", *(["--multirun"] if multirun else []), f"stage={stage}", *overrides]
-    task()
+    try:
+        task()
+    except BaseException as err:
+        code = err.code if isinstance(err, SystemExit) else None
+        if not isinstance(err, SystemExit) or code not in (0, None):
+            from guidepipe.tracking import end_open_sweeps
+
+            stopped = isinstance(err, KeyboardInterrupt) or code in (130, 143)
+            end_open_sweeps("KILLED" if stopped else "FAILED")
+        raise
 
 
 def main(argv: list[str] | None = None) -> None:

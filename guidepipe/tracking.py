@@ -18,6 +18,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import json
+import os
 import subprocess
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -25,12 +26,15 @@ from typing import Any, Protocol
 
 from hydra.experimental.callback import Callback
 
+from guidepipe.errors import GuidepipeError
+
 PARENT_FILE = "mlflow_parent.json"
 
 
 class Tracker(Protocol):
     def run(self, name: str, tags: dict, nested: bool = False) -> contextlib.AbstractContextManager: ...
     def log_params(self, params: dict) -> None: ...
+    def log_config(self, config: dict) -> None: ...
     def log_metrics(self, metrics: dict, step: int | None = None) -> None: ...
     def log_artifact(self, path: str | Path, artifact_path: str | None = None) -> None: ...
     def log_table(self, table: Any, artifact_file: str) -> None: ...
@@ -45,6 +49,9 @@ class NullTracker:
         yield None
 
     def log_params(self, params: dict) -> None:
+        pass
+
+    def log_config(self, config: dict) -> None:
         pass
 
     def log_metrics(self, metrics: dict, step: int | None = None) -> None:
@@ -104,6 +111,52 @@ def _sweep_parent_id() -> str | None:
     return json.loads(path.read_text())["run_id"] if path.exists() else None
 
 
+def store_error(uri: str, err: BaseException) -> GuidepipeError:
+    """One paragraph for an MLflow store that cannot be used: what failed, and the fixes."""
+    first = (str(err).strip().splitlines() or [""])[0][:300]
+    what = f"MLflow could not use the tracking store {uri} ({type(err).__name__}: {first})"
+    if uri.startswith("sqlite:///"):
+        db = uri[len("sqlite:///") :]
+        fix = (
+            f"If {db} is not a database or was left half-made by an interrupted first run, move it aside "
+            "(its runs are lost to the UI) and run again, which makes a new one; or point tracking.uri at "
+            "another store"
+        )
+    else:
+        fix = "Check tracking.uri (sqlite:///path.db, or http://host:port of a running `mlflow server`)"
+    return GuidepipeError(f"{what}. {fix}; tracking=none runs the stage without tracking.")
+
+
+def _create_sqlite_store(mlflow: Any, uri: str) -> None:
+    """A missing SQLite store is made whole under a temporary name, then linked into place: a first
+    run interrupted while MLflow builds its tables left a half-made database that failed every later
+    run, and two first runs at once raced on the same tables."""
+    db = Path(uri[len("sqlite:///") :])
+    if db.exists():
+        return
+    tmp = db.with_name(f".{db.name}.tmp-{os.getpid()}")
+    tmp.unlink(missing_ok=True)
+    try:
+        mlflow.MlflowClient(tracking_uri=f"sqlite:///{tmp}").search_experiments(max_results=1)
+        with contextlib.suppress(FileExistsError):  # another run made it meanwhile: theirs is as good
+            os.link(tmp, db)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _check_server(uri: str, timeout: float = 5.0) -> None:
+    """An http(s) store must answer within a few seconds: MLflow itself retries for minutes."""
+    import urllib.error
+    import urllib.request
+
+    try:
+        urllib.request.urlopen(uri.rstrip("/") + "/health", timeout=timeout).close()
+    except urllib.error.HTTPError:
+        pass  # it answered (a proxy without /health): the store will say more if it is wrong
+    except (OSError, ValueError) as err:
+        raise store_error(uri, err) from None
+
+
 class MlflowTracker:
     """Logs to MLflow; ``run`` nests under the active run or under a multirun's parent."""
 
@@ -114,8 +167,17 @@ class MlflowTracker:
         self.tags = {k: str(v) for k, v in (tags or {}).items()}  # on every run, e.g. the experiment
         self.root = Path(root)
         self.uri = resolve_uri(uri, root)
-        mlflow.set_tracking_uri(self.uri)
-        self.experiment_id = self._experiment(experiment)
+        try:
+            if self.uri.startswith("sqlite:///"):
+                _create_sqlite_store(mlflow, self.uri)
+            elif self.uri.startswith(("http://", "https://")):
+                _check_server(self.uri)
+            mlflow.set_tracking_uri(self.uri)
+            self.experiment_id = self._experiment(experiment)
+        except GuidepipeError:
+            raise
+        except Exception as err:  # sqlalchemy, alembic, MlflowException...: none of them says what to do
+            raise store_error(self.uri, err) from err
 
     def _experiment(self, name: str) -> str:
         found = self.mlflow.get_experiment_by_name(name)
@@ -134,17 +196,28 @@ class MlflowTracker:
         active = self.mlflow.active_run()
         parent = None if active is not None else _sweep_parent_id()
         tags = {"git_commit": git_commit(), **self.tags, **{k: str(v) for k, v in tags.items()}}
-        with self.mlflow.start_run(
-            run_name=name,
-            experiment_id=self.experiment_id,
-            nested=nested or active is not None,
-            parent_run_id=parent,
-            tags=tags,
-        ) as run:
+        with contextlib.ExitStack() as stack:
+            try:
+                run = stack.enter_context(
+                    self.mlflow.start_run(
+                        run_name=name,
+                        experiment_id=self.experiment_id,
+                        nested=nested or active is not None,
+                        parent_run_id=parent,
+                        tags=tags,
+                    )
+                )
+            except Exception as err:  # the store, not the stage, failed
+                raise store_error(self.uri, err) from err
             yield run
 
     def log_params(self, params: dict) -> None:
         self.mlflow.log_params({k: str(v)[:6000] for k, v in params.items()})
+
+    def log_config(self, config: dict) -> None:
+        """The stage's resolved config: flattened as params, whole as the artifact ``config.yaml``."""
+        self.log_params(flatten(config))
+        self.mlflow.log_dict(config, "config.yaml")
 
     def log_metrics(self, metrics: dict, step: int | None = None) -> None:
         self.mlflow.log_metrics({k: float(v) for k, v in metrics.items()}, step=step)
@@ -197,12 +270,28 @@ class MultirunParent(Callback):
         run = client.create_run(tracker.experiment_id, run_name=f"{config.stage}-sweep", tags=tags)
         info = {"run_id": run.info.run_id, "uri": tracker.uri}
         (sweep_dir / PARENT_FILE).write_text(json.dumps(info))
+        _open_sweeps.append(info)
 
     def on_multirun_end(self, config: Any, **kwargs: Any) -> None:
         path = Path(str(config.hydra.sweep.dir)) / PARENT_FILE
-        if not path.exists():
-            return
-        import mlflow
+        if path.exists():
+            end_sweep(json.loads(path.read_text()), "FINISHED")
 
-        info = json.loads(path.read_text())
-        mlflow.MlflowClient(tracking_uri=info["uri"]).set_terminated(info["run_id"])
+
+_open_sweeps: list[dict] = []  # parent runs this process opened and has not ended
+
+
+def end_sweep(info: dict, status: str) -> None:
+    """End a multirun's parent run as FINISHED, FAILED or KILLED."""
+    import mlflow
+
+    mlflow.MlflowClient(tracking_uri=info["uri"]).set_terminated(info["run_id"], status=status)
+    if info in _open_sweeps:
+        _open_sweeps.remove(info)
+
+
+def end_open_sweeps(status: str) -> None:
+    """A sweep that stopped early (a job failed, Ctrl-C): its parent would stay RUNNING for good."""
+    for info in list(_open_sweeps):
+        with contextlib.suppress(Exception):  # the store may be what failed; the job's error is the news
+            end_sweep(info, status)

@@ -11,7 +11,8 @@ import pandas as pd
 import pytest
 from omegaconf import OmegaConf
 
-from guidepipe.tracking import MlflowTracker, NullTracker, flatten, make_tracker, resolve_uri
+from guidepipe.errors import GuidepipeError
+from guidepipe.tracking import MlflowTracker, NullTracker, end_open_sweeps, flatten, make_tracker, resolve_uri
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -195,6 +196,73 @@ def test_evaluate_and_report_runs_say_what_they_played_and_came_from(tmp_path):
     assert gifs and all(p.startswith("gifs/") and p.endswith(".gif") for p in gifs)
     reported = client.list_artifacts(runs["report"].info.run_id, "report")
     assert "report/report.md" in {a.path for a in reported}
+    for stage in ("evaluate", "report"):  # DESIGN.md section 8: every run has its resolved config
+        run_id = runs[stage].info.run_id
+        assert "config.yaml" in {a.path for a in client.list_artifacts(run_id)}, stage
+        logged = OmegaConf.load(client.download_artifacts(run_id, "config.yaml", str(tmp_path / stage)))
+        assert logged.paths.root == str(tmp_path) and runs[stage].data.params["paths.root"] == str(tmp_path)
     assert runs["report"].data.tags["results"] == str((tmp_path / "eval" / "results.json").resolve())
     md = (tmp_path / "outputs" / "report" / "report.md").read_text()
     assert "over training seeds" not in md and "Newcombe" in md
+
+
+def test_a_new_sqlite_store_is_made_whole_before_it_is_used(tmp_path):
+    """An interrupted first run left a half-made database that failed every later run: the store is
+    built under a temporary name and linked into place, and a second tracker reuses it."""
+    first = MlflowTracker("sqlite:///outputs/mlflow.db", "one", root=tmp_path)
+    second = MlflowTracker("sqlite:///outputs/mlflow.db", "two", root=tmp_path)
+    assert sorted(p.name for p in (tmp_path / "outputs").iterdir()) == ["mlflow.db"]  # no temporary left
+    with first.run("a", tags={}), second.run("b", tags={}):
+        pass
+    assert {e.name for e in _client(first.uri).search_experiments()} >= {"one", "two"}
+
+
+@pytest.mark.parametrize(
+    "uri, words",
+    [
+        ("sqlite:///outputs/mlflow.db", "is not a database or was left half-made"),
+        ("foo://bar", "Check tracking.uri"),
+        (
+            "http://127.0.0.1:9",
+            "Check tracking.uri",
+        ),  # nothing listens: refused at once, not retried for minutes
+    ],
+)
+def test_a_store_that_cannot_be_used_is_one_paragraph_naming_the_fix(tmp_path, uri, words):
+    (tmp_path / "outputs").mkdir()
+    (tmp_path / "outputs" / "mlflow.db").write_text("not a database\n")
+    with pytest.raises(GuidepipeError, match=words) as caught:
+        MlflowTracker(uri, "broken", root=tmp_path)
+    assert "tracking=none" in str(caught.value) and "\n" not in str(caught.value)
+
+
+def test_a_sweep_that_stops_early_ends_its_parent_run(tmp_path):
+    """Only Hydra's on_multirun_end closed the parent: a failed or interrupted sweep left it RUNNING."""
+    from guidepipe import tracking
+
+    tracker = MlflowTracker("sqlite:///outputs/mlflow.db", "early", root=tmp_path)
+    client = _client(tracker.uri)
+    for status in ("FAILED", "KILLED"):
+        run = client.create_run(tracker.experiment_id, run_name=f"sweep-{status}")
+        tracking._open_sweeps.append({"run_id": run.info.run_id, "uri": tracker.uri})
+        end_open_sweeps(status)
+        assert client.get_run(run.info.run_id).info.status == status and not tracking._open_sweeps
+
+
+@pytest.mark.slow  # two guidepipe processes: about 15 s
+def test_a_failed_job_of_a_cli_sweep_marks_its_parent_failed(tmp_path):
+    """The second job reuses the first's collect.name with other settings, which collect refuses."""
+    args = [sys.executable, "-m", "guidepipe.cli", "collect", "-m", "experiment=smoke", "collect.games=2,3",
+            "collect.name=same", f"paths.root={tmp_path}", "tracking.experiment=failing"]  # fmt: skip
+    done = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 1 and "collect.games: 2 -> 3" in done.stderr, done.stderr[-2000:]
+    client = _client(resolve_uri("sqlite:///outputs/mlflow.db", tmp_path))
+    runs = client.search_runs([client.get_experiment_by_name("failing").experiment_id])
+    (parent,) = [r for r in runs if r.info.run_name == "collect-sweep"]
+    assert parent.info.status == "FAILED"
+    assert "config.yaml" in {
+        a.path
+        for r in runs
+        if r.info.run_name == "collect-same"
+        for a in client.list_artifacts(r.info.run_id)
+    }

@@ -35,7 +35,7 @@ from guidepipe.env.maps import Maps, NoSolvableMapError, sample_maps, sample_mix
 from guidepipe.env.params import SIMULATOR_VERSION, STAY, EnvParams
 from guidepipe.errors import GuidepipeError
 from guidepipe.progress import step_progress
-from guidepipe.tracking import Tracker, flatten
+from guidepipe.tracking import Tracker
 
 SUMMARY = "play two-player games (scripted guide vs human model) or import recorded ones -> data/raw/<name>/"
 SOURCES = ("scripted", "import")
@@ -231,8 +231,16 @@ def run(cfg: DictConfig, tracker: Tracker) -> dict:
         console.print(f"collect: {target} is up to date (config hash {fp['config_hash']}); nothing to do.")
         return {"path": str(target), "reused": True, "counts": found["counts"]}
     start = time.perf_counter()
-    with tracker.run(f"collect-{cfg.collect.name}", tags={"stage": "collect", "source": source}):
-        tracker.log_params(flatten(fp["config"]))
+    tags = {
+        "stage": "collect",
+        "source": source,
+        "dataset": cfg.collect.name,
+        "dataset_hash": fp["config_hash"],
+    }
+    with tracker.run(f"collect-{cfg.collect.name}", tags=tags):
+        tracker.log_config(OmegaConf.to_container(cfg, resolve=True))
+        if "simulator" in fp["config"]:
+            tracker.log_params({"simulator": fp["config"]["simulator"]})
         if source == "import":
             params = env_params(cfg.collect_env, cfg.human)
             folder = keys.resolve_input(cfg, cfg.collect.path)

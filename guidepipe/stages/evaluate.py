@@ -42,7 +42,6 @@ from guidepipe.evaluation.seeds import (
 from guidepipe.files import atomic_write_text, run_dir
 from guidepipe.progress import plays_progress, step_progress
 from guidepipe.stages.variants import PLAN_SUFFIX, split_name
-from guidepipe.tracking import flatten
 
 PAIRED_KEYS = tuple(key for keys in PAIRED_COLUMNS.values() for key in keys)  # each with its interval
 LOOKAHEAD_KEYS = ("lookahead_searched_rate", "lookahead_replaced_rate")  # agents with lookahead only
@@ -56,7 +55,9 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
     tags = {"stage": "evaluate", "env": cfg.env.name, "human": cfg.human.name}
     learned = [name for name in agents if name not in ("baseline", "oracle")]
     if learned:
-        tags |= {"repr": cfg.repr.name, "collect": cfg.collect.name}  # whose checkpoints played
+        tags |= {"repr": cfg.repr.name, "collect": cfg.collect.name} | dataset_tags(
+            cfg
+        )  # whose checkpoints played
     with tracker.run("evaluate", tags=tags):
         # the whole config (agent.temperature, env, human...), so two evaluations differ in the UI by
         # what differed; the short names first, as the table's columns
@@ -68,8 +69,8 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
                 "games": cfg.evaluate.games,
                 "train_seeds": ",".join(map(str, played_seeds)) or "-",
             }
-            | flatten(OmegaConf.to_container(cfg, resolve=True))
         )
+        tracker.log_config(OmegaConf.to_container(cfg, resolve=True))
         cached = _cached_rows(cache) if cfg.evaluate.reuse else None
         if cached is not None:
             _copy_results(cache, out)
@@ -283,6 +284,13 @@ def _vs(row: dict, other: str) -> str:
 # 2: collision causes (collision_random_step_rate, ...); 3: AFBC paired with BC; 4: games.parquet;
 # 5: a loop needs the robot itself to cycle (a robot pinned to an obstacle is a stall), stall_rate
 RESULTS_VERSION = 5
+
+
+def dataset_tags(cfg: DictConfig) -> dict:
+    """The processed dataset the config's learned agents were trained on, tagged as train runs tag it."""
+    from guidepipe.data.keys import PROCESSED_SECTIONS, processed_dir, sections
+
+    return {"dataset": processed_dir(cfg).name, "dataset_hash": digest(sections(cfg, PROCESSED_SECTIONS))}
 
 
 def _cache_dir(cfg: DictConfig, agents: dict) -> Path:

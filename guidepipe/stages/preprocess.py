@@ -15,7 +15,7 @@ from collections.abc import Iterator
 
 import numpy as np
 import pandas as pd
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -31,7 +31,7 @@ from guidepipe.errors import GuidepipeError
 from guidepipe.progress import bars_shown
 from guidepipe.representations.history import past_from_frames
 from guidepipe.stages.collect import older_simulator, raw_config, raw_sections
-from guidepipe.tracking import Tracker, flatten
+from guidepipe.tracking import Tracker
 
 SUMMARY = "remove idle frames, build world/egocentric/pixel/lidar features, split -> data/processed/"
 CHUNK = 4096  # states per representation call: bounds memory (pixel frames are 22 kB each)
@@ -210,17 +210,12 @@ def run(cfg: DictConfig, tracker: Tracker) -> dict:
             "rows": found["rows"],
         }
     start = time.perf_counter()
-    with tracker.run(
-        f"preprocess-{cfg.collect.name}-{cfg.repr.name}", tags={"stage": "preprocess", "repr": cfg.repr.name}
-    ):
-        tracker.log_params(
-            flatten(
-                {
-                    "repr": keys.sections(cfg, ("repr",))["repr"],
-                    "preprocess": keys.sections(cfg, ("preprocess",))["preprocess"],
-                }
-            )
-        )
+    tags = {
+        "stage": "preprocess", "repr": cfg.repr.name, "dataset": target.name,
+        "dataset_hash": keys.digest(keys.sections(cfg, keys.PROCESSED_SECTIONS)), "source_hash": raw.content_hash,
+    }  # fmt: skip
+    with tracker.run(f"preprocess-{cfg.collect.name}-{cfg.repr.name}", tags=tags):
+        tracker.log_config(OmegaConf.to_container(cfg, resolve=True))
         meta = build(cfg, raw, target, console)
         seconds = time.perf_counter() - start
         metrics = {

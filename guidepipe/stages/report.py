@@ -12,7 +12,7 @@ import shutil
 from dataclasses import asdict, fields
 from pathlib import Path
 
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from guidepipe.data.atomic import atomic_dir
 from guidepipe.errors import GuidepipeError
@@ -129,8 +129,12 @@ def run(cfg: DictConfig, tracker) -> dict:
         _write_report(cfg, tmp, results, results_path, plots)
     # which evaluation it reports, so the UI can match the two runs
     tags = {"stage": "report", "results": str(results_path), "env": results.get("env", "")}
+    datasets = sorted({s.get("dataset", "") for s in (results.get("learned_agents") or {}).values()} - {""})
+    if datasets:  # the processed data its learned agents were trained on
+        tags["dataset"] = ",".join(datasets)
     with tracker.run("report", tags=tags):
         tracker.log_params({"results": str(results_path), "games": results.get("games", "")})
+        tracker.log_config(OmegaConf.to_container(cfg, resolve=True))
         tracker.log_artifact(str(out), artifact_path="report")
     print(f"report: {out / 'report.md'} and {out / 'report.html'}")
     return {"report": str(out / "report.md")}

@@ -163,7 +163,6 @@ def _log_reused(cfg: DictConfig, tracker, stable: Path, summary: dict) -> None:
     ``reused=true``; the checkpoint itself stays with the run that trained it (same ``checkpoint_key``).
     """
     from guidepipe.data.keys import processed_dir
-    from guidepipe.tracking import flatten
 
     data = processed_dir(cfg)  # the address this model's data has, as in a training run's tags
     meta = json.loads((data / "meta.json").read_text()) if (data / "meta.json").is_file() else {}
@@ -174,7 +173,7 @@ def _log_reused(cfg: DictConfig, tracker, stable: Path, summary: dict) -> None:
         "source_hash": meta.get("source", {}).get("content_hash", ""),
     }  # fmt: skip
     with tracker.run(f"train-{agent_name(cfg)}-{cfg.repr.name}", tags=tags):
-        tracker.log_params(flatten(OmegaConf.to_container(cfg, resolve=True)))
+        tracker.log_config(OmegaConf.to_container(cfg, resolve=True))
         for row in _history(stable / "last.pt"):
             tracker.log_metrics({k: v for k, v in row.items() if k != "epoch"}, step=int(row["epoch"]))
         tracker.log_metrics({k: summary[k] for k in ("best_val_acc", "best_epoch") if k in summary})
@@ -228,11 +227,8 @@ def _train(cfg: DictConfig, tracker, dataset, run_dir: Path, stable: Path, force
         "source_hash": dataset.meta.get("source", {}).get("content_hash", ""), "checkpoint_key": stable.name,
     }  # fmt: skip
     with tracker.run(f"train-{agent_name(cfg)}-{cfg.repr.name}", tags=tags):
-        from guidepipe.tracking import flatten
-
-        tracker.log_params(flatten(resolved))
+        tracker.log_config(resolved)
         result = _fit(cfg, dataset, run_dir, stable, resolved, tracker, force)
-        tracker.log_artifact(run_dir / "config.yaml")
         tracker.log_artifact(result.best_path, artifact_path="checkpoint")
         _finish(cfg, result, run_dir, stable, tracker)
     return {
