@@ -27,6 +27,7 @@ REPRS = ("world", "egocentric", "pixel", "lidar")
 LEARNED_NAME = re.compile(r"bc|afbc-[1-9][0-9]*")  # guidepipe.stages.variants.with_model's names
 PLANNED_NAME = re.compile(rf"({LEARNED_NAME.pattern})\+plan")  # with lookahead (variants.PLAN_SUFFIX)
 DEVICE_RE = re.compile(r"auto|cpu|cuda(:\d+)?|mps")
+PIXEL_MIN = 17  # guidepipe.algos.networks.PixelCNN: kernels 5, 3, 3 at stride 2 leave 1 x 1 from 17 x 17
 FOLDER_NAME = re.compile(
     r"[A-Za-z0-9._+-]+"
 )  # collect.name is a folder of data/raw and a prefix of data/processed
@@ -114,6 +115,13 @@ def _env_rules(s: str) -> list[Rule]:
         at_least(f"{s}.wall_margin", 0),
         above(f"{s}.step_size", 0, "distance moved per step"),
         above(f"{s}.leash", 0, "leash length"),
+        Rule(
+            f"{s}.step_size",
+            lambda v, env: not _number(v, False) or not _number(env.leash, False) or v < env.leash,
+            lambda env: (
+                f"shorter than {s}.leash ({env.leash}): a step longer than the leash breaks it at once"
+            ),
+        ),
         at_least(f"{s}.max_steps", 1, "step limit of a game", integer=True),
         above(f"{s}.goal_radius", 0),
         at_least(f"{s}.n_obstacles", 0, integer=True),
@@ -147,6 +155,23 @@ RULES: tuple[Rule, ...] = (
         "agent.agents",
         lambda v, _: len(v) > 0,
         "a non-empty list of agent names, e.g. [baseline,bc] (evaluate plays these)",
+        choice=True,
+    ),
+    Rule(
+        "agent.agents",
+        lambda v, agent: all(_agent_name_ok(str(name), agent) for name in v),
+        lambda agent: (
+            "a list of agents evaluate can play: baseline, oracle, bc, afbc-<critic width> (afbc-256), "
+            "NAME+plan for a learned one with lookahead, or a name given a checkpoint with "
+            f"+agent.checkpoints.NAME=path; not {', '.join(n for n in map(str, agent.agents) if not _agent_name_ok(n, agent))}"
+        ),
+        choice=True,
+    ),
+    Rule(
+        "agent.checkpoints",
+        lambda v, _: not set(v) & {"baseline", "oracle"},
+        "free of the built-in names baseline and oracle (those agents take no checkpoint, and the "
+        "checkpoint would never play): give it a name of its own, e.g. +agent.checkpoints.mine=path",
         choice=True,
     ),
     above("agent.temperature", 0, "1 samples the policy as trained, lower sharpens it"),
@@ -188,6 +213,12 @@ RULES: tuple[Rule, ...] = (
         when=_scripted,
     ),
     at_least("collect.skills[].weight", 0, "mixing weight of the skill level"),
+    Rule(
+        "collect.skills",
+        lambda v, _: not all(_number(s.get("weight"), False) for s in v) or sum(s.weight for s in v) > 0,
+        "a list of skill levels whose weights add up to more than 0 (a game's skill is drawn by weight)",
+        when=_scripted,
+    ),
     within("collect.skills[].pause_prob", 0, 1, "probability of starting a pause"),
     within("collect.skills[].wrong_move_prob", 0, 1, "probability of a random move"),
     at_least("collect.skills[].pause_len", 0, "mean pause length in steps", integer=True),
@@ -207,6 +238,25 @@ RULES: tuple[Rule, ...] = (
     above("repr.max_range", 0, "lidar range"),
     at_least("repr.pixel_width", 1, "image width in pixels", integer=True),
     at_least("repr.pixel_height", 1, "image height in pixels", integer=True),
+    *(
+        Rule(
+            f"repr.pixel_{side}",
+            lambda v, r: not _number(v, True) or v >= PIXEL_MIN or not _pixels_trained(r),
+            f"at least {PIXEL_MIN} when pixel features are made (repr=pixel, or pixel in pipeline.reprs): "
+            f"the policy's three strided convolutions need {PIXEL_MIN} x {PIXEL_MIN} pixels",
+        )
+        for side in ("width", "height")
+    ),
+    *(
+        Rule(
+            f"repr.{key}",
+            lambda v, r: r.name != "pixel" or not v,
+            f"{off} for repr=pixel: images take no appended features (repr.route, repr.history and "
+            "repr.human_clearance are for lidar, world and egocentric)",
+            choice=True,
+        )
+        for key, off in (("route", "false"), ("history", "0"), ("human_clearance", "false"))
+    ),
     at_least("repr.max_obstacles", 0, "obstacle slots of the world features", integer=True),
     at_least("repr.history", 0, "steps of the human's motion history; 0: none", integer=True),
     one_of("model.name", ("bc", "afbc"), "model=bc or model=afbc"),
@@ -279,6 +329,12 @@ RULES: tuple[Rule, ...] = (
     ),
     at_least("evaluate.games", 1, "games per suite", integer=True),
     every_entry("evaluate.suites", 0, "obstacle counts, one suite each", non_empty=True),
+    Rule(
+        "evaluate.suites",
+        lambda v, _: len(set(v)) == len(v),
+        "a list without repeats (each obstacle count is one suite of evaluate.games games)",
+        choice=True,
+    ),
     at_least("evaluate.seed", 0, integer=True),
     at_least("evaluate.gifs", 0, integer=True),
     at_least("evaluate.workers", 0, "0: OMP_NUM_THREADS if set, else every core", integer=True),
@@ -290,6 +346,19 @@ RULES: tuple[Rule, ...] = (
         choice=True,
     ),
 )
+
+
+def _pixels_trained(r: DictConfig) -> bool:
+    """Whether pixel features will be made and trained on: repr=pixel, or pixel in the comparison."""
+    reprs = OmegaConf.select(r._get_root(), "pipeline.reprs") or []
+    return r.name == "pixel" or "pixel" in reprs
+
+
+def _agent_name_ok(name: str, agent: DictConfig) -> bool:
+    base, planned = split_name(name)
+    if base in ("baseline", "oracle"):
+        return not planned
+    return LEARNED_NAME.fullmatch(base) is not None or base in (agent.get("checkpoints") or {})
 
 
 def _appended(pipeline: DictConfig) -> bool:

@@ -1,5 +1,6 @@
 """Out-of-range config values are refused at compose, before any work (guidepipe/validation.py)."""
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -137,6 +138,13 @@ BAD = [
     ("collect.name=../../escape", "collect.name=../../escape"),  # wrote outside data/
     ("collect.name=a/b", "collect.name=a/b"),
     ("collect.name=..", "collect.name=.."),
+    ("collect.skills=[{name:a,weight:0.0}]", "weights add up to more than 0"),  # crashed in the guide
+    ("evaluate.suites=[0,0]", "evaluate.suites=[0,0]"),  # two identical rows in results.csv
+    ("collect_env.step_size=100", "shorter than collect_env.leash"),
+    ("agent.agents=[baseline,foo]", "not foo"),  # refused only after MLflow was set up (exit 1)
+    ("agent.agents=[afbc-0]", "not afbc-0"),  # its note suggested model.critic_width=0
+    ("agent.agents=[oracle+plan]", "not oracle+plan"),
+    ("+agent.checkpoints.baseline=x.pt", "built-in names"),  # the checkpoint never played, silently
 ]
 
 
@@ -160,6 +168,38 @@ def test_keys_no_stage_reads_are_refused_with_the_nearest_real_key(override, nam
     message = str(err.value)
     assert f"{named} (did you mean {hint}?)" in message and "no stage reads" in message
     assert "\n" not in message
+
+
+@pytest.mark.parametrize(
+    ("overrides", "named"),
+    [
+        (["repr=pixel", "repr.pixel_width=16"], "repr.pixel_width=16"),  # preprocess passed, train crashed
+        (["repr=pixel", "repr.pixel_height=1"], "repr.pixel_height=1"),
+        (["pipeline.reprs=[pixel]", "repr.route=false", "repr.pixel_width=10"], "repr.pixel_width=10"),
+        (["repr=pixel", "repr.route=true"], "repr.route=True"),  # refused at run time before, exit 1
+        (["repr=pixel", "repr.history=2"], "repr.history=2"),
+        (["repr=pixel", "repr.human_clearance=true"], "repr.human_clearance=True"),
+    ],
+)
+def test_pixel_settings_no_network_can_train_are_refused(overrides, named):
+    with pytest.raises(ConfigError, match=re.escape(named)):
+        compose("train", overrides)
+    compose(
+        "train", ["repr=pixel", "repr.pixel_width=17", "repr.pixel_height=17"]
+    )  # the smallest that trains
+    compose("train", ["repr=lidar", "repr.pixel_width=4"])  # no pixels made: the key plays no part
+
+
+def test_the_smallest_pixel_size_allowed_trains():
+    import torch
+
+    from guidepipe.algos.networks import make_policy
+    from guidepipe.validation import PIXEL_MIN
+
+    net = make_policy((3, PIXEL_MIN, PIXEL_MIN), [8])
+    assert net(torch.zeros(2, 3, PIXEL_MIN, PIXEL_MIN, dtype=torch.uint8)).shape == (2, 5)
+    with pytest.raises(RuntimeError):
+        make_policy((3, PIXEL_MIN - 1, PIXEL_MIN), [8])
 
 
 def test_plus_still_names_checkpoints():

@@ -11,8 +11,7 @@ from guidepipe.agents.baseline import BaselineAgent
 from guidepipe.env.params import EnvParams
 from guidepipe.errors import GuidepipeError
 from guidepipe.evaluation.seeds import tagged, train_seeds, with_train_seed
-
-LEARNED_PREFIXES = ("bc", "afbc")
+from guidepipe.validation import LEARNED_NAME
 
 
 def build_oracle(params: EnvParams, seed: int):
@@ -63,7 +62,7 @@ def build_agents(cfg: DictConfig, params: EnvParams) -> dict:
             agents[name] = build_oracle(params, seed=cfg.evaluate.seed)
         elif base in cfg.agent.checkpoints:  # a named checkpoint: played as given, whatever the seeds
             agents[name] = _learned_agent(cfg, params, base, planned)
-        elif base.split("-")[0] in LEARNED_PREFIXES:
+        elif LEARNED_NAME.fullmatch(base):
             missing = []
             for seed in seeds or [None]:
                 seeded = cfg if seed is None else with_train_seed(cfg, seed)
