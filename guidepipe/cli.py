@@ -300,14 +300,15 @@ def _remove_empty_run_dir() -> None:
                 parent.rmdir()
 
 
-def _hydra_run(stage: str, overrides: list[str], multirun: bool) -> None:
+def _hydra_run(stage: str, overrides: list[str], multirun: bool, flags: tuple[str, ...] = ()) -> None:
     import hydra
 
     from guidepipe.config import register_configs
 
     register_configs()
     task = hydra.main(config_path=str(conf_dir()), config_name="config", version_base="1.3")(run_stage)
-    sys.argv = ["guidepipe", *(["--multirun"] if multirun else []), f"stage={stage}", *overrides]
+    # Hydra's flags before the overrides: argparse does not resume the overrides after a flag
+    sys.argv = ["guidepipe", *flags, *(["--multirun"] if multirun else []), f"stage={stage}", *overrides]
     try:
         task()
     except BaseException as err:
@@ -329,8 +330,30 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(0)
 
 
+# Hydra's own flags that print the composed config instead of running (``--cfg job``), passed to it.
+HYDRA_VALUE_FLAGS = ("--cfg", "-c", "--package", "-p")
+HYDRA_FLAGS = ("--resolve",)
+
+
+def split_hydra_flags(args: list[str]) -> tuple[list[str], list[str]]:
+    """(Hydra's printing flags with their values, the rest): ``--cfg job`` is no override."""
+    flags, rest, i = [], [], 0
+    while i < len(args):
+        head = args[i].split("=", 1)[0]
+        if head in HYDRA_VALUE_FLAGS and "=" not in args[i] and i + 1 < len(args):
+            flags += args[i : i + 2]
+            i += 2
+            continue
+        (flags if head in (*HYDRA_VALUE_FLAGS, *HYDRA_FLAGS) else rest).append(args[i])
+        i += 1
+    return flags, rest
+
+
 def _main(args: list[str]) -> None:
-    if not args or args[0] in ("-h", "--help", "help"):
+    if not args:
+        print_help()
+        sys.exit(2)  # no stage: a usage error, as argparse reports one
+    if args[0] in ("-h", "--help", "help"):
         print_help()
         return
     if args[0] == "--version":
@@ -347,16 +370,17 @@ def _main(args: list[str]) -> None:
         print(f"error: unknown stage '{stage}'{hint}. Stages: {', '.join(STAGES)}. {USAGE}", file=sys.stderr)
         sys.exit(2)
     multirun = any(a in ("-m", "--multirun") for a in rest)
+    printing, rest = split_hydra_flags(rest)
     overrides = expand_aliases([a for a in rest if a not in ("-m", "--multirun")])
     try:
         if any(a in ("-h", "--help") for a in overrides):
             show_stage_help(stage, [a for a in overrides if a not in ("-h", "--help")])
             return
-        compose(stage, overrides, multirun)
+        compose(stage, overrides, multirun, ranges=not printing)  # printing shows any values, as --help
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(err.exit_code)
-    _hydra_run(stage, overrides, multirun)
+    _hydra_run(stage, overrides, multirun, tuple(printing))  # with --cfg Hydra prints and runs nothing
 
 
 if __name__ == "__main__":

@@ -87,6 +87,23 @@ def test_bad_sweep_value_is_refused_before_the_sweep():
     assert result.returncode == 2 and "model.critic_width" in result.stderr
 
 
+def test_no_stage_prints_the_usage_and_exits_2():
+    result = guidepipe()
+    assert result.returncode == 2 and "usage: guidepipe STAGE" in result.stdout
+
+
+@pytest.mark.parametrize("flags", [["--cfg", "job"], ["-c", "job", "--resolve"], ["--cfg=job"]])
+def test_hydras_cfg_flag_prints_the_composed_config_and_runs_nothing(flags, tmp_path):
+    """``--cfg job`` was read as an override, refused with advice to quote it."""
+    from omegaconf import OmegaConf
+
+    result = guidepipe("train", *flags, "model=bc", "train.epochs=0", f"paths.root={tmp_path}")
+    assert result.returncode == 0, result.stderr
+    shown = OmegaConf.create(result.stdout)
+    assert shown.model.name == "bc" and shown.train.epochs == 0 and shown.paths.root == str(tmp_path)
+    assert not any(tmp_path.iterdir())  # nothing ran: no run dir, no store
+
+
 def test_unknown_stage_exits_2():
     result = guidepipe("trian")
     assert result.returncode == 2 and "collect" in result.stderr

@@ -184,10 +184,12 @@ def _rebuilt_overrides(cfg: DictConfig, names: tuple[str, ...]) -> list[str]:
     return out
 
 
-def command(stage: str, cfg: DictConfig, names: tuple[str, ...]) -> str:
-    """The exact ``guidepipe <stage> ...`` command line that makes this config's output for ``stage``."""
+def command(stage: str, cfg: DictConfig, names: tuple[str, ...], without: tuple[str, ...] = ()) -> str:
+    """The exact ``guidepipe <stage> ...`` command line that makes this config's output for ``stage``;
+    overrides of the keys ``without`` are left out (for a command the caller completes with its own)."""
     overrides = hydra_overrides()
     if overrides is None:
         overrides = _rebuilt_overrides(cfg, names)
     keep = [o for o in overrides if _top(o) in (*names, "paths", "experiment")]  # experiments set any section
+    keep = [o for o in keep if o.lstrip("+~").split("=", 1)[0] not in without]
     return " ".join(["guidepipe", stage, *(shell_word(o) for o in keep)])

@@ -129,9 +129,15 @@ def _note_missing(cfg: DictConfig, name: str, base: str, seeds: list[int | None]
             if others
             else ""
         )
+        path = checkpoint_for(cfg, base)
+        if (
+            path is not None and (path.parent / "last.pt").is_file()
+        ):  # a training stopped before its first best
+            how = f"its training was stopped early; finish it with: {_train_command(cfg, base)} train.resume=true"
+        else:
+            how = f"train it with: {_train_command(cfg, base)}"
         print(
-            f"note: no checkpoint for agent '{name}' on this dataset with these settings; skipped "
-            f"(train it with: {_train_command(cfg, base)}).{elsewhere}"
+            f"note: no checkpoint for agent '{name}' on this dataset with these settings; skipped ({how}).{elsewhere}"
         )
         return
     command = shlex.split(_train_command(with_train_seed(cfg, seeds[0]), base))

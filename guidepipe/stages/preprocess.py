@@ -49,10 +49,11 @@ def load_raw(cfg: DictConfig) -> RawDataset:
                 f"`{make}` first: it collects the same games again with this one."
             )
         change = keys.describe_changes(made, config)
+        renamed = keys.command("collect", cfg, raw_sections(cfg), without=("collect.name",))
         raise GuidepipeError(
             f"{raw.path} was collected with a different config than this one ({change}). Use the config it "
-            f"was made with, or collect this one under its own name: `{make} collect.name=<new name>` and pass the "
-            "same collect.name to preprocess."
+            f"was made with, or collect this one under its own name: `{renamed} collect.name=<new name>` and pass "
+            "the same collect.name to preprocess."
         )
     _check_recordings_unchanged(cfg, raw)
     return raw

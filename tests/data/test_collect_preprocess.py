@@ -108,6 +108,16 @@ def test_scripted_data_of_an_older_simulator_is_collected_again(compose_cfg, tmp
         collect.run(compose_cfg(*SMALL), NullTracker())
 
 
+def test_preprocess_of_data_collected_otherwise_names_a_command_with_one_collect_name(compose_cfg):
+    collect.run(compose_cfg(*SMALL, "collect.name=mine"), NullTracker())
+    cfg = compose_cfg(*SMALL, "collect.name=mine", "collect.seed=6", stage="preprocess")
+    with pytest.raises(GuidepipeError, match=r"collect.seed: 5 -> 6") as err:
+        preprocess.run(cfg, NullTracker())
+    command = re.search(r"`(guidepipe collect [^`]*)`", str(err.value)).group(1)
+    assert command.count("collect.name=") == 1 and command.endswith("collect.name=<new name>")
+    assert "collect.seed=6" in command
+
+
 def test_missing_raw_names_the_collect_command(compose_cfg, tmp_path):
     with pytest.raises(GuidepipeError) as err:
         preprocess.run(compose_cfg(*SMALL, "repr=world", stage="preprocess"), NullTracker())

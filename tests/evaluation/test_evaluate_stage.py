@@ -50,6 +50,20 @@ def test_evaluate_with_no_playable_agent_names_the_train_command(compose_cfg, tm
     assert not (tmp_path / "run" / "results.json").exists()
 
 
+def test_a_training_stopped_before_its_end_is_named_with_resume(compose_cfg, tmp_path, capsys):
+    """A training killed mid-way leaves last.pt in the checkpoint folder but no best.pt there yet."""
+    from guidepipe.env.gym import make_params
+    from guidepipe.evaluation.agents import build_agents, checkpoint_for
+
+    cfg = compose_cfg("agent.agents=[baseline,bc]", stage="evaluate")
+    path = checkpoint_for(cfg, "bc")
+    path.parent.mkdir(parents=True)
+    (path.parent / "last.pt").write_bytes(b"an epoch of a killed run")
+    assert list(build_agents(cfg, make_params())) == ["baseline"]
+    note = capsys.readouterr().out
+    assert "stopped early" in note and "guidepipe train model=bc" in note and "train.resume=true" in note
+
+
 def test_an_unreadable_cache_entry_is_played_again_and_rewritten(compose_cfg, tmp_path, capsys):
     cfg = compose_cfg("agent.agents=[baseline]", "evaluate.suites=[0]", "evaluate.games=6", stage="evaluate")
     first = evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "run1")
