@@ -6,7 +6,8 @@ defaults:
   - guidepipe_schema
   - env: paper
   - env@collect_env: recordings  # scripted games on the recordings' maps (DESIGN.md; README)
-  - human: epsilon_follow
+  - human: epsilon_follow  # the human the agents are evaluated against (human=noisy: a robustness test)
+  - human@collect_human: epsilon_follow  # the human of the collected games (human@collect_human=noisy)
   - agent: default
   - collect: scripted
   - repr: lidar

@@ -242,6 +242,9 @@ class GuidepipeConfig:
     collect_env: EnvConfig = field(
         default_factory=lambda: EnvConfig(name="recordings", goal_radius=12.5, n_obstacles=6)
     )
+    # The human model of the games ``collect`` plays (human@collect_human=...); ``human`` is the one the
+    # agents are evaluated against, so ``guidepipe evaluate human=noisy`` tests trained agents on another.
+    collect_human: HumanConfig = field(default_factory=HumanConfig)
 
 
 def register_configs() -> None:

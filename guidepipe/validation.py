@@ -138,19 +138,27 @@ def _env_rules(s: str) -> list[Rule]:
     ]
 
 
+def _human_rules(s: str) -> list[Rule]:
+    """``human`` (evaluation) and ``collect_human`` (collection) share the HumanConfig schema."""
+    return [
+        within(f"{s}.epsilon", 0, 1, "probability of a random action"),
+        within(f"{s}.hesitate", 0, 1, "probability of ignoring a taut leash"),
+        within(f"{s}.pull_away", 0, 1, "probability of stepping away from the pull"),
+        at_least(f"{s}.follow_steps", 0, integer=True),
+        Rule(
+            f"{s}.taut_margin",
+            lambda v, _: v is None or (_number(v, False) and v >= 0),
+            "a number >= 0, or null for the env's step_size / 4",
+        ),
+    ]
+
+
 RULES: tuple[Rule, ...] = (
     at_least("seed", 0, integer=True),
     *_env_rules("env"),
     *_env_rules("collect_env"),
-    within("human.epsilon", 0, 1, "probability of a random action"),
-    within("human.hesitate", 0, 1, "probability of ignoring a taut leash"),
-    within("human.pull_away", 0, 1, "probability of stepping away from the pull"),
-    at_least("human.follow_steps", 0, integer=True),
-    Rule(
-        "human.taut_margin",
-        lambda v, _: v is None or (_number(v, False) and v >= 0),
-        "a number >= 0, or null for the env's step_size / 4",
-    ),
+    *_human_rules("human"),
+    *_human_rules("collect_human"),
     Rule(
         "agent.agents",
         lambda v, _: len(v) > 0,

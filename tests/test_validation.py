@@ -83,6 +83,8 @@ BAD = [
     ("human.pull_away=2", "human.pull_away"),
     ("human.follow_steps=-1", "human.follow_steps=-1"),
     ("human.taut_margin=-1", "human.taut_margin"),
+    ("collect_human.epsilon=1.2", "collect_human.epsilon=1.2"),
+    ("collect_human.taut_margin=-1", "collect_human.taut_margin"),
     ("agent.agents=[]", "agent.agents=[]"),  # evaluate failed with an IndexError traceback
     ("agent.temperature=0", "agent.temperature=0"),
     ("agent.plan.search=astar", "agent.plan.search=astar"),

@@ -19,15 +19,20 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-RAW_SECTIONS = ("collect", "collect_env", "human")
-PROCESSED_SECTIONS = ("collect", "collect_env", "human", "repr", "preprocess")
+RAW_SECTIONS = ("collect", "collect_env", "collect_human")
+PROCESSED_SECTIONS = ("collect", "collect_env", "collect_human", "repr", "preprocess")
+# Addresses and manifests name the collection's human ``human``, as before it had a section of its own
+# (``human`` was the collection's and the evaluation's human at once): data and models made then are
+# addressed as they were.
+HASHED_NAME = {"collect_human": "human"}
 # The yaml group that holds each section's defaults (for rebuilding a command outside a Hydra run).
 GROUP_OF = {
-    "collect": "collect", "collect_env": "env", "human": "human", "repr": "repr", "preprocess": "preprocess",
-    "model": "model", "train": "train", "paths": "paths",
+    "collect": "collect", "collect_env": "env", "human": "human", "collect_human": "human", "repr": "repr",
+    "preprocess": "preprocess", "model": "model", "train": "train", "paths": "paths",
 }  # fmt: skip
 DEFAULT_CHOICE = {
-    "collect": "scripted", "collect_env": "recordings", "human": "epsilon_follow", "repr": "lidar",
+    "collect": "scripted", "collect_env": "recordings", "human": "epsilon_follow",
+    "collect_human": "epsilon_follow", "repr": "lidar",
     "preprocess": "default", "model": "afbc", "train": "default", "paths": "default",
 }  # fmt: skip
 
@@ -36,9 +41,9 @@ def sections(cfg: DictConfig, names: tuple[str, ...]) -> dict[str, Any]:
     out = {name: OmegaConf.to_container(cfg[name], resolve=True) for name in names}
     if "collect" in out and out["collect"].get("source") == "import":
         out["collect"]["path"] = canonical_input(cfg, out["collect"]["path"])
-    if "human" in out:  # the human of the collected games plays on collect_env
-        out["human"] = resolved_human(out["human"], cfg.collect_env.step_size)
-    return out
+    if "collect_human" in out:  # the human of the collected games plays on collect_env
+        out["collect_human"] = resolved_human(out["collect_human"], cfg.collect_env.step_size)
+    return {HASHED_NAME.get(name, name): value for name, value in out.items()}
 
 
 def resolved_human(human: dict, step_size: float) -> dict:
@@ -134,7 +139,8 @@ def _flat(d: dict, prefix: str) -> dict[str, Any]:
 
 def describe_changes(old: dict, new: dict, limit: int = 5) -> str:
     """``collect.games: 100 -> 4; ...`` for the leaves that differ between two section dicts."""
-    a, b = _flat(old, ""), _flat(new, "")
+    shown = {hashed: name for name, hashed in HASHED_NAME.items()}  # the keys a user sets
+    a, b = (_flat({shown.get(k, k): v for k, v in d.items()}, "") for d in (old, new))
     diffs = [
         f"{k}: {a.get(k, '(absent)')} -> {b.get(k, '(absent)')}"
         for k in sorted(set(a) | set(b))

@@ -15,8 +15,8 @@ STAGES = tuple(SUMMARIES)
 
 # Config sections shown by `guidepipe STAGE --help`: every one its output depends on, and where it goes.
 SECTIONS = {
-    "collect": ["collect", "collect_env", "human", "seed", "paths"],
-    "preprocess": ["collect", "collect_env", "human", "repr", "preprocess", "seed", "paths"],
+    "collect": ["collect", "collect_env", "collect_human", "seed", "paths"],
+    "preprocess": ["collect", "collect_env", "collect_human", "repr", "preprocess", "seed", "paths"],
     "train": [
         "model",
         "train",
@@ -24,7 +24,7 @@ SECTIONS = {
         "preprocess",
         "collect",
         "collect_env",
-        "human",
+        "collect_human",
         "seed",
         "tracking",
         "paths",

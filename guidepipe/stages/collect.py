@@ -114,7 +114,7 @@ def _sample_maps(params: EnvParams, c: DictConfig) -> Maps:
 def collect_scripted(cfg: DictConfig, console: Console) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     c = cfg.collect
     # Recorded games run up to 1,140 frames (median 220): collection has its own step limit.
-    params = replace(env_params(cfg.collect_env, cfg.human), max_steps=int(c.max_steps))
+    params = replace(env_params(cfg.collect_env, cfg.collect_human), max_steps=int(c.max_steps))
     if c.games < 1:
         raise GuidepipeError(f"collect.games={c.games}: the scripted source needs at least one game.")
     if not c.skills:
@@ -242,7 +242,7 @@ def run(cfg: DictConfig, tracker: Tracker) -> dict:
         if "simulator" in fp["config"]:
             tracker.log_params({"simulator": fp["config"]["simulator"]})
         if source == "import":
-            params = env_params(cfg.collect_env, cfg.human)
+            params = env_params(cfg.collect_env, cfg.collect_human)
             folder = keys.resolve_input(cfg, cfg.collect.path)
             frames, maps, extra = import_recordings(folder, params, limit=int(cfg.collect.games))
             extra = {"import": {k: v for k, v in extra.items() if k != "input_hash"}}

@@ -140,7 +140,7 @@ def check_obstacle_slots(rep, raw: RawDataset) -> None:
 
 
 def build(cfg: DictConfig, raw: RawDataset, target, console: Console) -> dict:
-    params = env_params(cfg.collect_env, cfg.human)
+    params = env_params(cfg.collect_env, cfg.collect_human)
     rep = representations.build(cfg.repr, params)
     check_obstacle_slots(rep, raw)
     frames = raw.frames.sort_values(["episode", "t"], kind="stable").reset_index(drop=True)

@@ -25,7 +25,7 @@ from guidepipe.cores import cores
 from guidepipe.stages.variants import agent_name, with_model
 
 SUMMARY = "train BC or AFBC on a processed dataset; MLflow run, best.pt/last.pt checkpoints"
-TRAIN_SECTIONS = ("collect", "collect_env", "human", "repr", "preprocess", "model", "train")
+TRAIN_SECTIONS = ("collect", "collect_env", "collect_human", "repr", "preprocess", "model", "train")
 # Keys that change how a run is carried out, not what it learns.
 NOT_HASHED_TRAIN = ("resume", "force", "progress", "device", "threads")
 BC_MODEL_KEYS = ("name", "hidden", "filter")  # BC has no critic: its width and filter options do not matter

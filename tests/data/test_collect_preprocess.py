@@ -87,8 +87,8 @@ def test_rerun_reuses_and_a_changed_config_is_refused(compose_cfg, tmp_path):
         GuidepipeError, match=r"different config \(collect.games: 4 -> 5\).*collect.name=scripted-"
     ):
         collect.run(compose_cfg(*SMALL, "collect.games=5"), NullTracker())
-    with pytest.raises(GuidepipeError, match="human.epsilon: 0.12 -> 0.3"):
-        preprocess.run(compose_cfg(*SMALL, "human.epsilon=0.3", stage="preprocess"), NullTracker())
+    with pytest.raises(GuidepipeError, match="collect_human.epsilon: 0.12 -> 0.3"):
+        preprocess.run(compose_cfg(*SMALL, "collect_human.epsilon=0.3", stage="preprocess"), NullTracker())
 
 
 def test_scripted_data_of_an_older_simulator_is_collected_again(compose_cfg, tmp_path, monkeypatch, capsys):

@@ -110,7 +110,7 @@ def _command_in(message: str) -> list[str]:
             "collect.path='/x/rec, take 2 (copy)'",
             "repr=world",
         ),  # Hydra-quoted, in the command too
-        ("env@collect_env=paper", "human=noisy", "collect.skills=[{name:a,weight:1.0}]"),
+        ("env@collect_env=paper", "human@collect_human=noisy", "collect.skills=[{name:a,weight:1.0}]"),
     ],
 )
 def test_missing_dataset_names_the_exact_preprocess_command(compose_cfg, tmp_path, overrides):
@@ -131,10 +131,12 @@ def test_processed_dir_depends_on_the_config_sections(compose_cfg):
     for change in (
         "repr.n_rays=90",
         "preprocess.val_fraction=0.3",
-        "human.epsilon=0.2",
+        "collect_human.epsilon=0.2",
         "collect_env.leash=40",
     ):
         assert keys.processed_dir(compose_cfg(change)) != base, change
+    # the human the agents are evaluated against plays no part in the data
+    assert keys.processed_dir(compose_cfg("human=noisy")) == base
 
 
 KILLED_WRITER = """

@@ -114,3 +114,18 @@ def test_an_agent_with_lookahead_names_bc_with_lookahead_as_its_partner():
     }
     assert evaluate._vs(row, "bc") == "  vs bc+plan +1.0 [-2.0, +4.0]"
     assert evaluate._vs(row | {"agent": "afbc-256"}, "bc") == "  vs bc +1.0 [-2.0, +4.0]"
+
+
+def test_a_robustness_test_plays_the_agents_trained_on_the_default_human(compose_cfg):
+    """``evaluate human=noisy`` plays the checkpoints trained on the collected games (collect_human)
+    against the noisier human; with one human section for both it looked for checkpoints trained on
+    noisy-human data and skipped every learned agent."""
+    from guidepipe.config import env_params
+    from guidepipe.evaluation.agents import checkpoint_for
+
+    default = compose_cfg(stage="evaluate")
+    noisy = compose_cfg("human=noisy", stage="evaluate")
+    assert checkpoint_for(noisy, "afbc-256") == checkpoint_for(default, "afbc-256")
+    assert env_params(noisy.env, noisy.human).human.epsilon == 0.25
+    collected = compose_cfg("human@collect_human=noisy", stage="evaluate")
+    assert checkpoint_for(collected, "afbc-256") != checkpoint_for(default, "afbc-256")
