@@ -34,7 +34,16 @@ def test_stage_help_shows_every_section_its_output_depends_on():
 
     result = guidepipe("train", "--help")
     shown = OmegaConf.create(result.stdout.split("\nConfig groups")[0].split("\n", 2)[2])
-    for section in ("collect", "collect_env", "collect_human", "repr", "preprocess", "model", "train", "seed"):
+    for section in (
+        "collect",
+        "collect_env",
+        "collect_human",
+        "repr",
+        "preprocess",
+        "model",
+        "train",
+        "seed",
+    ):
         assert section in shown, section  # all of them feed the checkpoint's address
     assert "  env@collect_env: paper, recordings" in result.stdout  # how the collection env is picked
     assert "  human@collect_human: epsilon_follow, hesitant, noisy, pulling" in result.stdout
