@@ -251,7 +251,10 @@ class MultirunParent(Callback):
     """Hydra callback: one MLflow parent run per multirun; jobs find its id in the sweep dir."""
 
     def on_multirun_start(self, config: Any, **kwargs: Any) -> None:
-        tracker = make_tracker(config)
+        try:
+            tracker = make_tracker(config)
+        except GuidepipeError:
+            return  # a store that cannot be used: the first job stops with the message
         if not isinstance(tracker, MlflowTracker):
             return
         sweep_dir = Path(str(config.hydra.sweep.dir))
