@@ -150,6 +150,16 @@ def _note_missing(cfg: DictConfig, name: str, base: str, seeds: list[int | None]
     )
 
 
+def _data_address(config: dict, names: tuple[str, ...]) -> dict:
+    """The data sections of a resolved config as they are hashed (guidepipe.data.keys.sections), so
+    spellings of the same data agree; a config from before collect_human existed has its ``human``."""
+    from guidepipe.data.keys import sections
+
+    if "collect_human" not in config and "human" in config:
+        config = {**config, "collect_human": config["human"]}
+    return sections(OmegaConf.create(config), names)
+
+
 def same_data_checkpoints(cfg: DictConfig, name: str, limit: int = 3) -> list[str]:
     """Checkpoints of agent ``name`` trained on this config's data (same collect, env, human, repr and
     preprocess sections) with other model or train settings, each as ``path (key: ours -> theirs)``.
@@ -163,14 +173,15 @@ def same_data_checkpoints(cfg: DictConfig, name: str, limit: int = 3) -> list[st
 
     wanted = with_model(cfg, name)
     folder, ours = checkpoint_dir(wanted), OmegaConf.to_container(wanted, resolve=True)
-    data_sections = [s for s in TRAIN_SECTIONS if s not in ("model", "train")]
+    data_sections = tuple(s for s in TRAIN_SECTIONS if s not in ("model", "train"))
+    our_data = _data_address(ours, data_sections)
     found = []
     for best in sorted(folder.parent.glob(f"{folder.name.rsplit('-', 1)[0]}-*/best.pt")):
         try:
             theirs = load_checkpoint(best).get("config", {})
-        except GuidepipeError:
-            continue
-        if any(theirs.get(s) != ours.get(s) for s in data_sections):
+            if _data_address(theirs, data_sections) != our_data:
+                continue
+        except (GuidepipeError, KeyError, AttributeError, TypeError):  # a config of another layout
             continue
         found.append(f"{best} ({describe_changes(_learned(ours), _learned(theirs))})")
     return found[:limit]

@@ -62,6 +62,16 @@ def test_a_missing_agent_names_its_checkpoints_on_the_same_data_with_other_setti
         found.startswith(str(train.checkpoint_dir(trained) / "best.pt")) and "train.epochs: 15 -> 2" in found
     )
     assert same_data_checkpoints(cfg, "afbc-256") == []  # no AFBC was trained
+    # a checkpoint from before collect_human existed: its config names the collection's human `human`,
+    # with the taut margin spelt out
+    import torch
+
+    best = train.checkpoint_dir(trained) / "best.pt"
+    ckpt = torch.load(best, weights_only=False)
+    old = dict(ckpt["config"])
+    old["human"] = {**old.pop("collect_human"), "taut_margin": 0.5}
+    torch.save({**ckpt, "config": old}, best)
+    assert len(same_data_checkpoints(cfg, "bc")) == 1
     other_data = compose("evaluate", [*common, "collect.games=7"])
     assert same_data_checkpoints(other_data, "bc") == []  # trained on other data: not offered
     agents = build_agents(cfg, env_params(cfg.env, cfg.human))
