@@ -146,13 +146,17 @@ def _create_sqlite_store(mlflow: Any, uri: str) -> None:
 
 def _check_server(uri: str, timeout: float = 5.0) -> None:
     """An http(s) store must answer within a few seconds: MLflow itself retries for minutes."""
+    import ssl
     import urllib.error
     import urllib.request
 
     try:
         urllib.request.urlopen(uri.rstrip("/") + "/health", timeout=timeout).close()
     except urllib.error.HTTPError:
-        pass  # it answered (a proxy without /health): the store will say more if it is wrong
+        pass  # it answered (a proxy without /health, a login): the store will say more if it is wrong
+    except urllib.error.URLError as err:
+        if not isinstance(err.reason, ssl.SSLError):  # TLS answered: MLflow has its own TLS settings
+            raise store_error(uri, err) from None
     except (OSError, ValueError) as err:
         raise store_error(uri, err) from None
 
