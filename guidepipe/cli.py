@@ -349,6 +349,52 @@ def split_hydra_flags(args: list[str]) -> tuple[list[str], list[str]]:
     return flags, rest
 
 
+def _check_printing(stage: str, flags: list[str], multirun: bool) -> None:
+    """Hydra's printing flags in the combinations Hydra accepts, else a one-line refusal (its own
+    errors were tracebacks, or named an argument the user never typed)."""
+    if not flags:
+        return
+    names = [f.split("=", 1)[0] for f in flags if f.startswith("-")]
+    values = [flags[i + 1] for i, f in enumerate(flags[:-1]) if f in ("--cfg", "-c")]
+    values += [f.split("=", 1)[1] for f in flags if f.startswith("--cfg=")]
+    if not {"--cfg", "-c"} & set(names):
+        raise ConfigError(
+            f"{' and '.join(dict.fromkeys(names))} only work with --cfg: `guidepipe {stage} --cfg job --resolve` "
+            "prints the composed config with its values resolved."
+        )
+    if any(v not in ("job", "hydra", "all") for v in values) or len(values) != names.count(
+        "--cfg"
+    ) + names.count("-c"):
+        raise ConfigError(
+            f"--cfg takes job, hydra or all: `guidepipe {stage} --cfg job` prints the composed config."
+        )
+    if multirun:
+        raise ConfigError(
+            f"--cfg prints one composed config and -m runs a sweep; drop -m to print the config "
+            f"(`guidepipe {stage} --cfg job key=value` for one value of the sweep)."
+        )
+
+
+# Stages that make or learn from the collected data: the human they read is collect_human.
+COLLECTION_STAGES = ("collect", "preprocess", "train")
+
+
+def _note_unread_human(stage: str, overrides: list[str]) -> None:
+    """``human=noisy`` sets the human agents are evaluated against; collect, preprocess and train read
+    the collected games' human (human@collect_human): say so rather than ignore it silently."""
+    if stage not in COLLECTION_STAGES:
+        return
+    given = [o for o in overrides if re.match(r"[+~]*human([.=])", o)]
+    if given:
+        fix = " ".join(o.replace("human=", "human@collect_human=", 1) if o.lstrip("+~").startswith("human=")
+                       else o.replace("human.", "collect_human.", 1) for o in given)  # fmt: skip
+        print(
+            f"note: {' '.join(given)} sets the human the agents are evaluated against, which {stage} does not "
+            f"read; the collected games' human is set with {fix}.",
+            file=sys.stderr,
+        )
+
+
 def _main(args: list[str]) -> None:
     if not args:
         print_help()
@@ -373,10 +419,12 @@ def _main(args: list[str]) -> None:
     printing, rest = split_hydra_flags(rest)
     overrides = expand_aliases([a for a in rest if a not in ("-m", "--multirun")])
     try:
+        _check_printing(stage, printing, multirun)
+        _note_unread_human(stage, overrides)
         if any(a in ("-h", "--help") for a in overrides):
             show_stage_help(stage, [a for a in overrides if a not in ("-h", "--help")])
             return
-        compose(stage, overrides, multirun, ranges=not printing)  # printing shows any values, as --help
+        compose(stage, overrides, multirun, ranges=not printing)  # --cfg shows any values, as --help
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(err.exit_code)

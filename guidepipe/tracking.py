@@ -20,6 +20,7 @@ import functools
 import json
 import os
 import subprocess
+import uuid
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any, Protocol
@@ -115,13 +116,15 @@ def store_error(uri: str, err: BaseException) -> GuidepipeError:
     """One paragraph for an MLflow store that cannot be used: what failed, and the fixes."""
     first = (str(err).strip().splitlines() or [""])[0][:300]
     what = f"MLflow could not use the tracking store {uri} ({type(err).__name__}: {first})"
-    if uri.startswith("sqlite:///"):
-        db = uri[len("sqlite:///") :]
+    if uri.startswith("sqlite:///") and Path(_sqlite_path(uri)[0]).exists():
+        db = _sqlite_path(uri)[0]
         fix = (
             f"If {db} is not a database or was left half-made by an interrupted first run, move it aside "
             "(its runs are lost to the UI) and run again, which makes a new one; or point tracking.uri at "
             "another store"
         )
+    elif uri.startswith("sqlite:///"):
+        fix = f"Check that {Path(_sqlite_path(uri)[0]).parent} can be written, or point tracking.uri at another store"
     else:
         fix = "Check tracking.uri (sqlite:///path.db, or http://host:port of a running `mlflow server`)"
     return GuidepipeError(f"{what}. {fix}; tracking=none runs the stage without tracking.")
@@ -131,17 +134,28 @@ def _create_sqlite_store(mlflow: Any, uri: str) -> None:
     """A missing SQLite store is made whole under a temporary name, then linked into place: a first
     run interrupted while MLflow builds its tables left a half-made database that failed every later
     run, and two first runs at once raced on the same tables."""
-    db = Path(uri[len("sqlite:///") :])
+    path, query = _sqlite_path(uri)
+    db = Path(path)
     if db.exists():
         return
-    tmp = db.with_name(f".{db.name}.tmp-{os.getpid()}")
-    tmp.unlink(missing_ok=True)
+    tmp = db.with_name(f".{db.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}")
     try:
-        mlflow.MlflowClient(tracking_uri=f"sqlite:///{tmp}").search_experiments(max_results=1)
-        with contextlib.suppress(FileExistsError):  # another run made it meanwhile: theirs is as good
+        mlflow.MlflowClient(tracking_uri=f"sqlite:///{tmp}{query}").search_experiments(max_results=1)
+        try:
             os.link(tmp, db)
+        except FileExistsError:
+            pass  # another run made it meanwhile: theirs is as good
+        except OSError:  # a filesystem without hard links: a rename, nearly as safe
+            if not db.exists():
+                os.replace(tmp, db)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def _sqlite_path(uri: str) -> tuple[str, str]:
+    """(the database file, the URI's ``?query`` or "") of a ``sqlite:///`` URI."""
+    path, sep, query = uri[len("sqlite:///") :].partition("?")
+    return path, sep + query
 
 
 def _check_server(uri: str, timeout: float = 5.0) -> None:
@@ -189,7 +203,7 @@ class MlflowTracker:
             return found.experiment_id
         location = None
         if self.uri.startswith("sqlite:///"):  # keep artifacts beside the db, not in the cwd
-            location = (Path(self.uri[len("sqlite:///") :]).parent / "mlartifacts").as_uri()
+            location = (Path(_sqlite_path(self.uri)[0]).parent / "mlartifacts").as_uri()
         try:
             return self.mlflow.create_experiment(name, artifact_location=location)
         except Exception:  # another job created it at the same moment

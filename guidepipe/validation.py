@@ -102,6 +102,11 @@ def every_entry(key: str, low: int, what: str = "", non_empty: bool = False) -> 
     return Rule(key, ok, f"{prefix} of integers, each >= {low}{_why(what)}")
 
 
+def _evaluating(cfg: DictConfig) -> bool:
+    """Whether ``agent.agents`` is played (``all`` plays pipeline.models and pipeline.evaluate_agents)."""
+    return OmegaConf.select(cfg, "stage", default=None) == "evaluate"
+
+
 def _scripted(cfg: DictConfig) -> bool:
     return cfg.collect.source == "scripted"
 
@@ -173,6 +178,7 @@ RULES: tuple[Rule, ...] = (
             "NAME+plan for a learned one with lookahead, or a name given a checkpoint with "
             f"+agent.checkpoints.NAME=path; not {', '.join(n for n in map(str, agent.agents) if not _agent_name_ok(n, agent))}"
         ),
+        when=_evaluating,
         choice=True,
     ),
     Rule(
@@ -180,6 +186,7 @@ RULES: tuple[Rule, ...] = (
         lambda v, _: not set(v) & {"baseline", "oracle"},
         "free of the built-in names baseline and oracle (those agents take no checkpoint, and the "
         "checkpoint would never play): give it a name of its own, e.g. +agent.checkpoints.mine=path",
+        when=_evaluating,
         choice=True,
     ),
     above("agent.temperature", 0, "1 samples the policy as trained, lower sharpens it"),
@@ -258,7 +265,7 @@ RULES: tuple[Rule, ...] = (
     *(
         Rule(
             f"repr.{key}",
-            lambda v, r: r.name != "pixel" or not v,
+            lambda v, r: r.name != "pixel" or not v or not _features_made(r),
             f"{off} for repr=pixel: images take no appended features (repr.route, repr.history and "
             "repr.human_clearance are for lidar, world and egocentric)",
             choice=True,
@@ -356,10 +363,19 @@ RULES: tuple[Rule, ...] = (
 )
 
 
+# Stages that make features from the repr section and train on them (evaluate plays each checkpoint
+# on the representation recorded in it; collect makes none).
+FEATURE_STAGES = ("preprocess", "train", "all")
+
+
+def _features_made(r: DictConfig) -> bool:
+    return OmegaConf.select(r._get_root(), "stage", default=None) in FEATURE_STAGES
+
+
 def _pixels_trained(r: DictConfig) -> bool:
     """Whether pixel features will be made and trained on: repr=pixel, or pixel in the comparison."""
     reprs = OmegaConf.select(r._get_root(), "pipeline.reprs") or []
-    return r.name == "pixel" or "pixel" in reprs
+    return _features_made(r) and (r.name == "pixel" or "pixel" in reprs)
 
 
 def _agent_name_ok(name: str, agent: DictConfig) -> bool:

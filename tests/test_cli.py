@@ -114,6 +114,27 @@ def test_hydras_cfg_flag_prints_the_composed_config_and_runs_nothing(flags, tmp_
     assert not any(tmp_path.iterdir())  # nothing ran: no run dir, no store
 
 
+@pytest.mark.parametrize(
+    ("flags", "words"),
+    [
+        (["-p", "collect"], "-p only work with --cfg"),  # without --cfg the stage ran unchecked
+        (["--resolve"], "--resolve only work with --cfg"),
+        (["--cfg", "jobs"], "--cfg takes job, hydra or all"),
+        (["-m", "--cfg", "job", "collect.games=1,2"], "drop -m"),  # a traceback from Hydra before
+    ],
+)
+def test_hydras_printing_flags_out_of_their_combinations_exit_2(flags, words, tmp_path):
+    result = guidepipe("collect", *flags, f"paths.root={tmp_path}")
+    assert result.returncode == 2 and words in result.stderr and "Traceback" not in result.stderr
+    assert not any(tmp_path.iterdir())
+
+
+def test_the_evaluation_human_given_to_collect_gets_a_note_naming_collect_human(tmp_path):
+    result = guidepipe("collect", "--cfg", "job", "human=noisy", f"paths.root={tmp_path}")
+    assert result.returncode == 0
+    assert "which collect does not read" in result.stderr and "human@collect_human=noisy" in result.stderr
+
+
 def test_unknown_stage_exits_2():
     result = guidepipe("trian")
     assert result.returncode == 2 and "collect" in result.stderr

@@ -266,3 +266,12 @@ def test_a_failed_job_of_a_cli_sweep_marks_its_parent_failed(tmp_path):
         if r.info.run_name == "collect-same"
         for a in client.list_artifacts(r.info.run_id)
     }
+
+
+def test_a_sqlite_uri_with_a_query_keeps_working(tmp_path):
+    """``?timeout=30`` was taken as part of the file name: the store was made again on every run and failed."""
+    uri = f"sqlite:///{tmp_path}/x.db?timeout=30"
+    for name in ("one", "two"):
+        with MlflowTracker(uri, name).run("a", tags={}):
+            pass
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.db"]

@@ -143,11 +143,21 @@ BAD = [
     ("collect.skills=[{name:a,weight:0.0}]", "weights add up to more than 0"),  # crashed in the guide
     ("evaluate.suites=[0,0]", "evaluate.suites=[0,0]"),  # two identical rows in results.csv
     ("collect_env.step_size=100", "shorter than collect_env.leash"),
+]
+
+EVALUATE_BAD = [
     ("agent.agents=[baseline,foo]", "not foo"),  # refused only after MLflow was set up (exit 1)
     ("agent.agents=[afbc-0]", "not afbc-0"),  # its note suggested model.critic_width=0
     ("agent.agents=[oracle+plan]", "not oracle+plan"),
     ("+agent.checkpoints.baseline=x.pt", "built-in names"),  # the checkpoint never played, silently
 ]
+
+
+@pytest.mark.parametrize(("override", "named"), EVALUATE_BAD, ids=[b[0] for b in EVALUATE_BAD])
+def test_agents_evaluate_cannot_play_are_refused_where_they_are_played(override, named):
+    with pytest.raises(ConfigError, match=re.escape(named)):
+        compose("evaluate", [override])
+    compose("all", [override])  # all plays pipeline.models and pipeline.evaluate_agents, not agent.agents
 
 
 @pytest.mark.parametrize(("override", "named"), BAD, ids=[b[0] for b in BAD])
@@ -190,6 +200,8 @@ def test_pixel_settings_no_network_can_train_are_refused(overrides, named):
         "train", ["repr=pixel", "repr.pixel_width=17", "repr.pixel_height=17"]
     )  # the smallest that trains
     compose("train", ["repr=lidar", "repr.pixel_width=4"])  # no pixels made: the key plays no part
+    for stage in ("collect", "evaluate"):  # neither makes features from the repr section
+        compose(stage, overrides)
 
 
 def test_the_smallest_pixel_size_allowed_trains():

@@ -117,12 +117,12 @@ def _dataset_representation(dataset, params: EnvParams):
 
     folder = Path(dataset)
     folder = folder.parent if folder.name == "meta.json" else folder
-    if not folder.is_dir():
+    if not (folder / "meta.json").is_file():  # a raw dataset, data/processed itself, a typo
         from guidepipe.errors import ConfigError
 
         raise ConfigError(
-            f"GuideLeashEnv: dataset={dataset} is not a folder; give a processed dataset's folder, "
-            "data/processed/<name>-<repr>-<hash>/ (guidepipe preprocess makes it)."
+            f"GuideLeashEnv: dataset={dataset} is not a processed dataset (no meta.json in it); give a "
+            "processed dataset's folder, data/processed/<name>-<repr>-<hash>/ (guidepipe preprocess makes it)."
         )
     return from_meta(
         read_manifest(folder, kind="processed", name="meta.json").get("representation", {}), params
@@ -143,15 +143,16 @@ def _preset_options(name: str) -> dict:
     return {k: v for k, v in preset.items() if k not in ("name", "history")}
 
 
-def _check_slots(rep, n_obstacles: int) -> None:
-    """World and egocentric features hold ``max_obstacles`` obstacles: refuse maps with more up front."""
+def _check_slots(rep, n_obstacles: int, fix: str) -> None:
+    """World and egocentric features hold ``max_obstacles`` obstacles: refuse maps with more up front;
+    ``fix`` says what the caller can change."""
     slots = getattr(rep.options, "max_obstacles", None)
     if "max_obstacles" in rep.uses and n_obstacles > slots:
         from guidepipe.errors import ConfigError
 
         raise ConfigError(
-            f"GuideLeashEnv: maps with {n_obstacles} obstacles, but {rep.name} features hold "
-            f"max_obstacles={slots}; pass repr_options={{'max_obstacles': {n_obstacles}}} (or fewer n_obstacles)."
+            f"GuideLeashEnv: maps with {n_obstacles} obstacles, but these {rep.name} features hold "
+            f"max_obstacles={slots}; {fix}."
         )
 
 
@@ -202,7 +203,13 @@ class GuideLeashEnv(gymnasium.Env):
         self.n_obstacles = self.params.n_obstacles if n_obstacles is None else int(n_obstacles)
         self.render_mode = render_mode
         self.representation = _representation(repr, self.params, history, repr_options, checkpoint, dataset)
-        _check_slots(self.representation, self.n_obstacles)
+        self._slots_fix = (
+            f"play maps with at most that many (n_obstacles=), as the {'checkpoint' if checkpoint else 'dataset'}"
+            " brings its features"
+            if checkpoint is not None or dataset is not None
+            else f"pass repr_options={{'max_obstacles': {self.n_obstacles}}}, or fewer n_obstacles"
+        )
+        _check_slots(self.representation, self.n_obstacles, self._slots_fix)
         from guidepipe.representations.history import PastPositions
 
         self.past = PastPositions(self.representation.options.history)
@@ -229,7 +236,7 @@ class GuideLeashEnv(gymnasium.Env):
         problem = map_problem(self.params, start, goal, obstacles)
         if problem is not None:
             raise ValueError(f"GuideLeashEnv.reset: the given map cannot be played: {problem}.")
-        _check_slots(self.representation, len(obstacles))
+        _check_slots(self.representation, len(obstacles), "give a map with at most that many obstacles")
         return _games([start], [goal], [obstacles])
 
     def step(self, action):

@@ -61,10 +61,15 @@ class EnvParams:
     human: HumanParams = field(default_factory=HumanParams)
 
     @property
+    def taut_margin(self) -> float:
+        """The human's ``taut_margin``, or ``step_size / 4`` where it is None (DESIGN.md section 3)."""
+        margin = self.human.taut_margin
+        return self.step_size / 4 if margin is None else margin
+
+    @property
     def taut_length(self) -> float:
         """The leash length from which the human feels the pull (``leash - taut_margin``)."""
-        margin = self.human.taut_margin
-        return self.leash - (self.step_size / 4 if margin is None else margin)
+        return self.leash - self.taut_margin
 
 
 def obstacle_sides(params: EnvParams) -> tuple[int, int]:

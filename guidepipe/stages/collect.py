@@ -131,7 +131,7 @@ def rules(params: EnvParams) -> dict:
     """The simulator's parameters the games were played with, as the manifest's ``rules``: the step
     limit is collect.max_steps (not collect_env.max_steps), the taut margin resolved."""
     out = asdict(params)
-    out["human"]["taut_margin"] = params.leash - params.taut_length
+    out["human"]["taut_margin"] = params.taut_margin
     return out
 
 

@@ -55,5 +55,15 @@ def test_more_obstacles_than_the_features_hold_is_refused_when_made(name):
     env = GuideLeashEnv(repr=name, n_obstacles=8, repr_options={"max_obstacles": 8})
     assert env.observation_space.contains(env.reset(seed=0)[0])
     many = [[20 + 45 * k, 250, 10, 10] for k in range(7)]
-    with pytest.raises(ConfigError, match="max_obstacles"):
+    with pytest.raises(ConfigError, match="give a map with at most that many obstacles"):
         GuideLeashEnv(repr=name).reset(seed=0, options={"map": ([100, 100], [300, 150], many)})
+
+
+def test_a_folder_that_is_no_processed_dataset_is_named_as_such(tmp_path):
+    """A raw dataset's folder (or data/processed itself) was told to be deleted and made again."""
+    (tmp_path / "raw").mkdir()
+    (tmp_path / "raw" / "manifest.json").write_text("{}")
+    for given in (tmp_path / "raw", tmp_path / "missing", tmp_path / "raw" / "meta.json"):
+        with pytest.raises(ConfigError, match="is not a processed dataset") as err:
+            GuideLeashEnv(dataset=str(given))
+        assert "Delete" not in str(err.value)
