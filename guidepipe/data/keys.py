@@ -74,6 +74,12 @@ def digest(obj: Any, n: int = 12) -> str:
     return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:n]
 
 
+def dataset_tags(cfg: DictConfig) -> dict[str, str]:
+    """The config's processed dataset as runs are tagged with it: its folder name and the hash of its
+    config sections (meta.json's ``config_hash``, which train runs read)."""
+    return {"dataset": processed_dir(cfg).name, "dataset_hash": digest(sections(cfg, PROCESSED_SECTIONS))}
+
+
 def raw_dir(cfg: DictConfig) -> Path:
     return Path(cfg.paths.root) / cfg.paths.raw / cfg.collect.name
 

@@ -203,13 +203,13 @@ class GuideLeashEnv(gymnasium.Env):
         self.n_obstacles = self.params.n_obstacles if n_obstacles is None else int(n_obstacles)
         self.render_mode = render_mode
         self.representation = _representation(repr, self.params, history, repr_options, checkpoint, dataset)
-        self._slots_fix = (
+        fix = (
             f"play maps with at most that many (n_obstacles=), as the {'checkpoint' if checkpoint else 'dataset'}"
             " brings its features"
             if checkpoint is not None or dataset is not None
             else f"pass repr_options={{'max_obstacles': {self.n_obstacles}}}, or fewer n_obstacles"
         )
-        _check_slots(self.representation, self.n_obstacles, self._slots_fix)
+        _check_slots(self.representation, self.n_obstacles, fix)
         from guidepipe.representations.history import PastPositions
 
         self.past = PastPositions(self.representation.options.history)

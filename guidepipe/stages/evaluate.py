@@ -16,7 +16,7 @@ from rich.console import Console
 
 from guidepipe.config import env_params, no_map_error
 from guidepipe.data.atomic import atomic_dir
-from guidepipe.data.keys import digest, resolved_human
+from guidepipe.data.keys import dataset_tags, digest, resolved_human
 from guidepipe.env.human import COLLISION_CAUSES
 from guidepipe.env.maps import NoSolvableMapError
 from guidepipe.env.params import SIMULATOR_VERSION
@@ -284,13 +284,6 @@ def _vs(row: dict, other: str) -> str:
 # 2: collision causes (collision_random_step_rate, ...); 3: AFBC paired with BC; 4: games.parquet;
 # 5: a loop needs the robot itself to cycle (a robot pinned to an obstacle is a stall), stall_rate
 RESULTS_VERSION = 5
-
-
-def dataset_tags(cfg: DictConfig) -> dict:
-    """The processed dataset the config's learned agents were trained on, tagged as train runs tag it."""
-    from guidepipe.data.keys import PROCESSED_SECTIONS, processed_dir, sections
-
-    return {"dataset": processed_dir(cfg).name, "dataset_hash": digest(sections(cfg, PROCESSED_SECTIONS))}
 
 
 def _cache_dir(cfg: DictConfig, agents: dict) -> Path:

@@ -212,9 +212,11 @@ def run(cfg: DictConfig, tracker: Tracker) -> dict:
         }
     start = time.perf_counter()
     tags = {
-        "stage": "preprocess", "repr": cfg.repr.name, "dataset": target.name,
-        "dataset_hash": keys.digest(keys.sections(cfg, keys.PROCESSED_SECTIONS)), "source_hash": raw.content_hash,
-    }  # fmt: skip
+        "stage": "preprocess",
+        "repr": cfg.repr.name,
+        **keys.dataset_tags(cfg),
+        "source_hash": raw.content_hash,
+    }
     with tracker.run(f"preprocess-{cfg.collect.name}-{cfg.repr.name}", tags=tags):
         tracker.log_config(OmegaConf.to_container(cfg, resolve=True))
         meta = build(cfg, raw, target, console)
