@@ -15,6 +15,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from guidepipe.errors import ConfigError, GuidepipeError
+from guidepipe.hydra_flags import check_printing, split_hydra_flags
 from guidepipe.stages import SECTIONS, STAGES, SUMMARIES
 
 USAGE = "usage: guidepipe STAGE [-m|--multirun] [key=value ...]   (guidepipe STAGE --help shows its config)"
@@ -65,105 +66,6 @@ def _single_values(overrides: list[str]) -> list[list[str]]:
     return variants
 
 
-def _config_message(stage: str, err: Exception, overrides: list[str]) -> str:
-    texts, seen = [], err
-    while seen is not None:  # Hydra wraps the informative OmegaConf error as the cause
-        texts.append(str(seen))
-        seen = seen.__cause__
-    lines = [ln.strip() for t in texts for ln in t.splitlines()]
-    detail = " ".join(ln for ln in lines if ln and not ln.startswith(("object_type", "To append")))
-    detail = re.sub(r" reference_type=\S+", "", detail)  # schema class names say nothing to a user
-    detail = re.sub(r" Config search path:.*", "", detail)  # where Hydra looked: noise here
-    missing = _missing_launcher(stage, detail)
-    if missing:
-        return missing
-    unparsed = _unparsable(overrides)
-    if unparsed:  # a value with Hydra syntax in it (a comma, brackets, a colon...): not a key problem
-        key, _, value = unparsed.partition("=")
-        detail = detail.split(" See https")[0]  # Hydra repeats its reason after the link
-        return (
-            f"guidepipe {stage}: the configuration was refused before any work: Hydra could not read the "
-            f"override {unparsed} ({detail}). Hydra reads , ( ) [ ] {{ }} : = and quotes in a value as its own "
-            f"syntax (a comma makes a sweep); quote the value inside the override, e.g. \"{key}='{value}'\" "
-            "from a shell, or use a value (a folder name) without those characters."
-        )
-    if "Ambiguous value for argument" in detail:  # Hydra's own message already names the three fixes
-        return f"guidepipe {stage}: the configuration was refused before any work: {detail}"
-    unknown = re.search(r"Key '[^']+' not in '[^']+' full_key: (\S+)", detail)
-    key = unknown.group(1).rstrip(".") if unknown else None  # a top-level key ends the sentence
-    near = _nearest_key(stage, key, overrides) if key else None
-    detail += f" (did you mean {near}?)" if near and near != key else ""
-    return (
-        f"guidepipe {stage}: the configuration was refused before any work: {detail}. "
-        f"Check the spelling and type of the key (`guidepipe {stage} --help` lists every key with its "
-        "default value; add a new key with +key=value only if the stage reads it)."
-    )
-
-
-# Launcher plugins that are optional installs: Hydra's config name prefix -> module, pip extra.
-LAUNCHER_PLUGINS = {"submitit_": ("hydra_plugins.hydra_submitit_launcher", "slurm")}
-
-
-def _unparsable(overrides: list[str]) -> str | None:
-    """The first override Hydra's grammar cannot read, if any."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-
-    parser = OverridesParser.create()
-    for item in overrides:
-        try:
-            parser.parse_overrides([item])
-        except Exception:  # OverrideParseException, or a HydraException from a function call in the value
-            return item
-    return None
-
-
-def _missing_launcher(stage: str, detail: str) -> str | None:
-    """The message for a launcher whose Hydra plugin is not installed (hydra/launcher=slurm without
-    hydra-submitit-launcher): Hydra only says it cannot load its config, and "check the spelling"
-    sent users looking for a typo in a correct command."""
-    named = re.findall(r"'hydra/launcher/(\w+)'", detail)  # slurm.yaml names submitit_slurm
-    for prefix, (module, extra) in LAUNCHER_PLUGINS.items():
-        plugin = next((n for n in named if n.startswith(prefix)), None)
-        if plugin and not _installed(module):
-            return (
-                f"guidepipe {stage}: the configuration was refused before any work: the launcher "
-                f"needs Hydra's {plugin} plugin, which is not installed here. Install it with "
-                f"`pip install -e '.[{extra}]'` in the checkout (into the environment guidepipe runs "
-                "in), or leave hydra/launcher out to run the jobs one after another on this machine."
-            )
-    return None
-
-
-def _installed(module: str) -> bool:
-    import importlib.util
-
-    try:
-        return importlib.util.find_spec(module) is not None
-    except ModuleNotFoundError:  # its parent package is missing too
-        return False
-
-
-def _nearest_key(stage: str, key: str, overrides: list[str]) -> str | None:
-    """The real key most like a misspelt one (``collect.gmaes`` -> ``collect.games``), if any is close.
-
-    Called inside the failed compose's Hydra context; the config is composed again from the group
-    choices of ``overrides`` (``collect=import``), whose keys are what the user could have meant.
-    """
-    from hydra import compose as hydra_compose
-    from omegaconf import OmegaConf
-
-    from guidepipe.validation import all_keys, nearest_key
-
-    groups = {p.name for p in conf_dir().iterdir() if p.is_dir()}  # `epoch=3` is no group choice
-    choices = [o for o in overrides if "=" in o and o.split("=", 1)[0].split("@")[0] in groups]
-    try:
-        cfg = hydra_compose("config", overrides=[f"stage={stage}", *choices])
-    except Exception:  # a bad group choice: no suggestion rather than a second error
-        return None
-    known = [k for k in all_keys(OmegaConf.to_container(cfg, resolve=False)) if not k.startswith("hydra")]
-    return nearest_key(key, known)
-
-
 def compose(stage: str, overrides: list[str], multirun: bool = False, ranges: bool = True):
     """Compose and validate the config (keys, types, ranges); raises ConfigError with a one-paragraph message."""
     from hydra import compose as hydra_compose
@@ -171,7 +73,9 @@ def compose(stage: str, overrides: list[str], multirun: bool = False, ranges: bo
     from hydra.core.global_hydra import GlobalHydra
 
     from guidepipe.config import register_configs
-    from guidepipe.validation import check_device, check_known_keys, check_ranges, check_root
+    from guidepipe.config_checks import check_device, check_known_keys, check_root
+    from guidepipe.config_messages import config_message
+    from guidepipe.validation import check_ranges
 
     register_configs()
     GlobalHydra.instance().clear()
@@ -181,7 +85,7 @@ def compose(stage: str, overrides: list[str], multirun: bool = False, ranges: bo
                 checks = _single_values(overrides) if multirun else [overrides]
                 cfgs = [hydra_compose("config", overrides=[f"stage={stage}", *o]) for o in checks]
             except Exception as err:  # Hydra raises several exception types for bad overrides
-                raise ConfigError(_config_message(stage, err, overrides)) from err
+                raise ConfigError(config_message(stage, err, overrides, conf_dir())) from err
     finally:
         GlobalHydra.instance().clear()
     check_known_keys(cfgs[0])  # a sweep's values share their keys
@@ -330,51 +234,6 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(0)
 
 
-# Hydra's own flags that print the composed config instead of running (``--cfg job``), passed to it.
-HYDRA_VALUE_FLAGS = ("--cfg", "-c", "--package", "-p")
-HYDRA_FLAGS = ("--resolve",)
-
-
-def split_hydra_flags(args: list[str]) -> tuple[list[str], list[str]]:
-    """(Hydra's printing flags with their values, the rest): ``--cfg job`` is no override."""
-    flags, rest, i = [], [], 0
-    while i < len(args):
-        head = args[i].split("=", 1)[0]
-        if head in HYDRA_VALUE_FLAGS and "=" not in args[i] and i + 1 < len(args):
-            flags += args[i : i + 2]
-            i += 2
-            continue
-        (flags if head in (*HYDRA_VALUE_FLAGS, *HYDRA_FLAGS) else rest).append(args[i])
-        i += 1
-    return flags, rest
-
-
-def _check_printing(stage: str, flags: list[str], multirun: bool) -> None:
-    """Hydra's printing flags in the combinations Hydra accepts, else a one-line refusal (its own
-    errors were tracebacks, or named an argument the user never typed)."""
-    if not flags:
-        return
-    names = [f.split("=", 1)[0] for f in flags if f.startswith("-")]
-    values = [flags[i + 1] for i, f in enumerate(flags[:-1]) if f in ("--cfg", "-c")]
-    values += [f.split("=", 1)[1] for f in flags if f.startswith("--cfg=")]
-    if not {"--cfg", "-c"} & set(names):
-        raise ConfigError(
-            f"{' and '.join(dict.fromkeys(names))} only work with --cfg: `guidepipe {stage} --cfg job --resolve` "
-            "prints the composed config with its values resolved."
-        )
-    if any(v not in ("job", "hydra", "all") for v in values) or len(values) != names.count(
-        "--cfg"
-    ) + names.count("-c"):
-        raise ConfigError(
-            f"--cfg takes job, hydra or all: `guidepipe {stage} --cfg job` prints the composed config."
-        )
-    if multirun:
-        raise ConfigError(
-            f"--cfg prints one composed config and -m runs a sweep; drop -m to print the config "
-            f"(`guidepipe {stage} --cfg job key=value` for one value of the sweep)."
-        )
-
-
 # Stages that make or learn from the collected data: the human they read is collect_human.
 COLLECTION_STAGES = ("collect", "preprocess", "train")
 
@@ -409,7 +268,7 @@ def _main(args: list[str]) -> None:
         return
     stage, rest = args[0], args[1:]
     if stage not in STAGES:
-        from guidepipe.validation import nearest_key
+        from guidepipe.config_checks import nearest_key
 
         near = nearest_key(stage, list(STAGES))
         hint = f" (did you mean {near}?)" if near else ""
@@ -419,7 +278,7 @@ def _main(args: list[str]) -> None:
     printing, rest = split_hydra_flags(rest)
     overrides = expand_aliases([a for a in rest if a not in ("-m", "--multirun")])
     try:
-        _check_printing(stage, printing, multirun)
+        check_printing(stage, printing, multirun)
         _note_unread_human(stage, overrides)
         if any(a in ("-h", "--help") for a in overrides):
             show_stage_help(stage, [a for a in overrides if a not in ("-h", "--help")])

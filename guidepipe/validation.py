@@ -2,24 +2,21 @@
 
 The typed schemas (guidepipe/config.py) catch misspelt keys and wrong types; ``check_ranges`` catches
 values of the right type that no stage can use (``train.batch_size=0``, ``collect.seed=-1``). The
-checks are one declarative table, ``RULES``: a key path, a predicate and the allowed range in words.
-A path may step into every entry of a list with ``[]`` (``collect.skills[].weight``). Called by
-``guidepipe.cli.compose`` on every composed config (each value of a sweep too); some stages check a
-few of these values again for callers that bypass the CLI.
+checks are one declarative table, ``RULES``, of ``guidepipe.rules.Rule``s: a key path, a predicate and
+the allowed range in words. Called by ``guidepipe.cli.compose`` on every composed config (each value
+of a sweep too); some stages check a few of these values again for callers that bypass the CLI.
 """
 
 from __future__ import annotations
 
 import math
 import re
-from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any
 
-from omegaconf import DictConfig, ListConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf
 
 from guidepipe.config import PLAN_SEARCHES
 from guidepipe.errors import ConfigError
+from guidepipe.rules import Rule, above, at_least, every_entry, is_number, one_of, violations, within
 from guidepipe.stages.variants import split_name
 
 # guidepipe.representations.NAMES, written out: importing the package here would load numpy for --help
@@ -31,75 +28,6 @@ PIXEL_MIN = 17  # guidepipe.algos.networks.PixelCNN: kernels 5, 3, 3 at stride 2
 FOLDER_NAME = re.compile(
     r"[A-Za-z0-9._+-]+"
 )  # collect.name is a folder of data/raw and a prefix of data/processed
-
-
-@dataclass(frozen=True)
-class Rule:
-    """``key`` must satisfy ``ok(value, parent)``; ``allowed`` completes "it must be ..."."""
-
-    key: str  # dotted path; ``[]`` stands for every entry of a list
-    ok: Callable[[Any, Any], bool]  # (value, the node holding it) -> allowed?
-    allowed: str | Callable[[Any], str]  # words, or words from the node holding the value
-    when: Callable[[DictConfig], bool] | None = None  # the rule applies only when this holds
-    choice: bool = False  # a set of names rather than a numeric range (changes the wording)
-
-
-def _number(value: Any, integer: bool) -> bool:
-    if isinstance(value, bool):
-        return False
-    if integer:
-        return isinstance(value, int)
-    return isinstance(value, int | float) and math.isfinite(value)
-
-
-def _kind(integer: bool) -> str:
-    return "an integer" if integer else "a number"
-
-
-def _why(what: str) -> str:
-    return f" ({what})" if what else ""
-
-
-def at_least(key: str, low: float, what: str = "", integer: bool = False, **kw) -> Rule:
-    return Rule(
-        key,
-        lambda v, _: _number(v, integer) and v >= low,
-        f"{_kind(integer)} >= {low}{_why(what)}",
-        **kw,
-    )
-
-
-def above(key: str, low: float, what: str = "", integer: bool = False, **kw) -> Rule:
-    return Rule(
-        key, lambda v, _: _number(v, integer) and v > low, f"{_kind(integer)} > {low}{_why(what)}", **kw
-    )
-
-
-def within(
-    key: str, low: float, high: float, what: str = "", low_open: bool = False, high_open: bool = False
-) -> Rule:
-    def ok(v, _):
-        if not _number(v, False):
-            return False
-        return (v > low if low_open else v >= low) and (v < high if high_open else v <= high)
-
-    brackets = f"{'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
-    return Rule(key, ok, f"a number in {brackets}{_why(what)}")
-
-
-def one_of(key: str, choices: tuple[str, ...], what: str = "", **kw) -> Rule:
-    return Rule(key, lambda v, _: v in choices, f"one of {', '.join(choices)}{_why(what)}", choice=True, **kw)
-
-
-def every_entry(key: str, low: int, what: str = "", non_empty: bool = False) -> Rule:
-    """A list of integers, each >= ``low`` (and at least one entry if ``non_empty``)."""
-
-    def ok(v, _):
-        entries = list(v)
-        return (bool(entries) or not non_empty) and all(_number(x, True) and x >= low for x in entries)
-
-    prefix = "a non-empty list" if non_empty else "a list"
-    return Rule(key, ok, f"{prefix} of integers, each >= {low}{_why(what)}")
 
 
 def _evaluating(cfg: DictConfig) -> bool:
@@ -122,7 +50,7 @@ def _env_rules(s: str) -> list[Rule]:
         above(f"{s}.leash", 0, "leash length"),
         Rule(
             f"{s}.step_size",
-            lambda v, env: not _number(v, False) or not _number(env.leash, False) or v < env.leash,
+            lambda v, env: not is_number(v, False) or not is_number(env.leash, False) or v < env.leash,
             lambda env: (
                 f"shorter than {s}.leash ({env.leash}): a step longer than the leash breaks it at once"
             ),
@@ -133,7 +61,7 @@ def _env_rules(s: str) -> list[Rule]:
         above(f"{s}.obstacle_min", 0, "smallest obstacle side"),
         Rule(
             f"{s}.obstacle_max",
-            lambda v, env: _number(v, False) and math.floor(v) >= math.ceil(env.obstacle_min),
+            lambda v, env: is_number(v, False) and math.floor(v) >= math.ceil(env.obstacle_min),
             lambda env: (
                 f"a number that leaves a whole side length between {s}.obstacle_min ({env.obstacle_min}) "
                 "and itself (obstacle sides are whole units drawn from that range)"
@@ -152,7 +80,7 @@ def _human_rules(s: str) -> list[Rule]:
         at_least(f"{s}.follow_steps", 0, integer=True),
         Rule(
             f"{s}.taut_margin",
-            lambda v, _: v is None or (_number(v, False) and v >= 0),
+            lambda v, _: v is None or (is_number(v, False) and v >= 0),
             "a number >= 0, or null for the env's step_size / 4",
         ),
     ]
@@ -230,7 +158,7 @@ RULES: tuple[Rule, ...] = (
     at_least("collect.skills[].weight", 0, "mixing weight of the skill level"),
     Rule(
         "collect.skills",
-        lambda v, _: not all(_number(s.get("weight"), False) for s in v) or sum(s.weight for s in v) > 0,
+        lambda v, _: not all(is_number(s.get("weight"), False) for s in v) or sum(s.weight for s in v) > 0,
         "a list of skill levels whose weights add up to more than 0 (a game's skill is drawn by weight)",
         when=_scripted,
     ),
@@ -256,7 +184,7 @@ RULES: tuple[Rule, ...] = (
     *(
         Rule(
             f"repr.pixel_{side}",
-            lambda v, r: not _number(v, True) or v >= PIXEL_MIN or not _pixels_trained(r),
+            lambda v, r: not is_number(v, True) or v >= PIXEL_MIN or not _pixels_trained(r),
             f"at least {PIXEL_MIN} when pixel features are made (repr=pixel, or pixel in pipeline.reprs): "
             f"the policy's three strided convolutions need {PIXEL_MIN} x {PIXEL_MIN} pixels",
         )
@@ -391,44 +319,9 @@ def _appended(pipeline: DictConfig) -> bool:
     return bool(r.get("route")) or bool(r.get("human_clearance")) or int(r.get("history") or 0) > 0
 
 
-def _shown(value: Any) -> str:
-    if isinstance(value, DictConfig | ListConfig):
-        value = OmegaConf.to_container(value, resolve=True)
-    if isinstance(value, list):
-        return "[" + ",".join(_shown(v) for v in value) + "]"
-    return str(value)
-
-
-def _lookup(cfg: DictConfig, key: str):
-    """``(shown key, value, parent node)`` for every value ``key`` names (``[]``: each list entry)."""
-    head, sep, rest = key.partition("[].")
-    if not sep:
-        parent_key, _, leaf = key.rpartition(".")
-        parent = OmegaConf.select(cfg, parent_key) if parent_key else cfg
-        if parent is not None and leaf in parent:
-            yield key, parent[leaf], parent
-        return
-    for i, item in enumerate(OmegaConf.select(cfg, head) or []):
-        yield from ((f"{head}[{i}].{k}", v, p) for k, v, p in _lookup(item, rest))
-
-
-def violations(cfg: DictConfig, rules: tuple[Rule, ...] = RULES) -> list[str]:
-    """One sentence per out-of-range value, in table order."""
-    found = []
-    for rule in rules:
-        if rule.when is not None and not rule.when(cfg):
-            continue
-        for key, value, parent in _lookup(cfg, rule.key):
-            if not rule.ok(value, parent):
-                problem = "is not allowed" if rule.choice else "is out of range"
-                allowed = rule.allowed(parent) if callable(rule.allowed) else rule.allowed
-                found.append(f"{key}={_shown(value)} {problem}: it must be {allowed}")
-    return found
-
-
 def check_ranges(cfg: DictConfig) -> None:
     """Raise ConfigError naming every out-of-range value of ``cfg`` (one paragraph)."""
-    found = violations(cfg)
+    found = violations(cfg, RULES)
     if not found:
         return
     stage = OmegaConf.select(cfg, "stage", default="STAGE")
@@ -436,108 +329,3 @@ def check_ranges(cfg: DictConfig) -> None:
     raise ConfigError(
         "; ".join(found) + f". Fix the {which} (`guidepipe {stage} --help` lists every key with its default)."
     )
-
-
-def unknown_keys(cfg: DictConfig) -> list[str]:
-    """Keys of ``cfg`` the typed schema does not have (added with ``+key=value``): no stage reads
-    them, so a misspelt ``+train.epoch=3`` would otherwise pass silently. Free-form dict fields of
-    the schema (``agent.checkpoints``) take any key; ``hydra`` is Hydra's own."""
-    from guidepipe.config import GuidepipeConfig
-
-    schema = OmegaConf.structured(GuidepipeConfig)
-    found: list[str] = []
-
-    def walk(node: DictConfig, reference: DictConfig, prefix: str) -> None:
-        if reference._metadata.object_type in (None, dict):  # a plain dict field: any key
-            return
-        for key in node:
-            path = f"{prefix}{key}"
-            if key not in reference:
-                found.append(path)
-                continue
-            child, ref = node._get_node(key), reference._get_node(key)
-            if isinstance(child, DictConfig) and isinstance(ref, DictConfig):
-                walk(child, ref, f"{path}.")
-
-    walk(cfg, schema, "")
-    return [k for k in found if k.split(".")[0] not in ("hydra", "stage")]  # stage: set by the CLI
-
-
-def check_known_keys(cfg: DictConfig) -> None:
-    """Raise ConfigError naming every key no stage reads, with the nearest real key."""
-    found = unknown_keys(cfg)
-    if not found:
-        return
-    stage = OmegaConf.select(cfg, "stage", default="STAGE")
-    known = all_keys(OmegaConf.to_container(cfg, resolve=False))
-    parts = []
-    for key in found:
-        near = nearest_key(key, [k for k in known if k not in found])
-        parts.append(f"{key} (did you mean {near}?)" if near else key)
-    raise ConfigError(
-        f"{', '.join(parts)} {'is not a key' if len(found) == 1 else 'are not keys'} of the configuration: "
-        f"added with +key=value, no stage reads {'it' if len(found) == 1 else 'them'}. Fix the spelling "
-        f"and drop the + (`guidepipe {stage} --help` lists every key with its default); + is for "
-        "agent.checkpoints.NAME=path."
-    )
-
-
-def nearest_key(key: str, known: list[str]) -> str | None:
-    """The real key most like a misspelt one: at the same depth (``collect.gmaes`` -> ``collect.games``),
-    else by its last part anywhere (``epoch`` -> ``train.epochs``; ``games`` -> ``collect.games or
-    evaluate.games``), or None when nothing is close."""
-    import difflib
-
-    alike = [k for k in known if k.count(".") == key.count(".")]
-    near = difflib.get_close_matches(key, alike, n=1)
-    if near:
-        return near[0]
-    leaf = key.rsplit(".", 1)[-1]
-    leaves = {k.rsplit(".", 1)[-1] for k in known}
-    close = difflib.get_close_matches(leaf, sorted(leaves), n=1)
-    matches = [k for k in known if close and k.rsplit(".", 1)[-1] == close[0]]
-    return " or ".join(matches[:3]) if matches else None
-
-
-def all_keys(node: Any, prefix: str = "") -> list[str]:
-    if not isinstance(node, dict):
-        return []
-    keys = []
-    for k, v in node.items():
-        keys.append(f"{prefix}{k}")
-        keys += all_keys(v, f"{prefix}{k}.")
-    return keys
-
-
-def check_device(cfg: DictConfig) -> None:
-    """A named accelerator (train.device=cuda, cuda:1, mps) must exist here: refused at compose with
-    exit 2, before any data is loaded (auto and cpu need no check, and no torch import)."""
-    device = OmegaConf.select(cfg, "train.device", default="auto")
-    if device in ("auto", "cpu"):
-        return
-    from guidepipe.algos.trainer import pick_device
-    from guidepipe.errors import GuidepipeError
-
-    try:
-        pick_device(str(device))
-    except GuidepipeError as err:
-        raise ConfigError(str(err)) from None
-
-
-def check_root(cfg: DictConfig) -> None:
-    """paths.root must be a folder or makeable as one: under a file (paths.root=/dev/null), Hydra's
-    run dir failed with a NotADirectoryError traceback."""
-    from pathlib import Path
-
-    root = Path(str(OmegaConf.select(cfg, "paths.root", default=".")))
-    try:
-        found = next(p for p in (root, *root.parents) if p.exists())  # "." or "/" at the latest
-    except OSError as err:  # a parent that cannot be read
-        raise ConfigError(
-            f"paths.root={root} is not usable ({err}); set paths.root to a folder you can write."
-        ) from None
-    if not found.is_dir():
-        raise ConfigError(
-            f"paths.root={root} is not usable: {found} is a file, not a folder. Set paths.root to a folder "
-            "(it is made when missing); every output goes under it."
-        )

@@ -286,7 +286,7 @@ def test_misspellings_get_the_nearest_real_name(args, hint):
 
 
 def _submitit_installed() -> bool:
-    from guidepipe.cli import LAUNCHER_PLUGINS, _installed
+    from guidepipe.config_messages import LAUNCHER_PLUGINS, _installed
 
     return _installed(LAUNCHER_PLUGINS["submitit_"][0])
 

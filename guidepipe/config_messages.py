@@ -1,0 +1,107 @@
+"""The one-paragraph messages for a config Hydra refused to compose: an override its grammar cannot
+read, a launcher plugin that is not installed, a misspelt key (with the nearest real one)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+
+def config_message(stage: str, err: Exception, overrides: list[str], conf: Path) -> str:
+    """One paragraph for a failed compose: what Hydra refused and how to fix it."""
+    texts, seen = [], err
+    while seen is not None:  # Hydra wraps the informative OmegaConf error as the cause
+        texts.append(str(seen))
+        seen = seen.__cause__
+    lines = [ln.strip() for t in texts for ln in t.splitlines()]
+    detail = " ".join(ln for ln in lines if ln and not ln.startswith(("object_type", "To append")))
+    detail = re.sub(r" reference_type=\S+", "", detail)  # schema class names say nothing to a user
+    detail = re.sub(r" Config search path:.*", "", detail)  # where Hydra looked: noise here
+    missing = _missing_launcher(stage, detail)
+    if missing:
+        return missing
+    unparsed = _unparsable(overrides)
+    if unparsed:  # a value with Hydra syntax in it (a comma, brackets, a colon...): not a key problem
+        key, _, value = unparsed.partition("=")
+        detail = detail.split(" See https")[0]  # Hydra repeats its reason after the link
+        return (
+            f"guidepipe {stage}: the configuration was refused before any work: Hydra could not read the "
+            f"override {unparsed} ({detail}). Hydra reads , ( ) [ ] {{ }} : = and quotes in a value as its own "
+            f"syntax (a comma makes a sweep); quote the value inside the override, e.g. \"{key}='{value}'\" "
+            "from a shell, or use a value (a folder name) without those characters."
+        )
+    if "Ambiguous value for argument" in detail:  # Hydra's own message already names the three fixes
+        return f"guidepipe {stage}: the configuration was refused before any work: {detail}"
+    unknown = re.search(r"Key '[^']+' not in '[^']+' full_key: (\S+)", detail)
+    key = unknown.group(1).rstrip(".") if unknown else None  # a top-level key ends the sentence
+    near = _nearest_key(stage, key, overrides, conf) if key else None
+    detail += f" (did you mean {near}?)" if near and near != key else ""
+    return (
+        f"guidepipe {stage}: the configuration was refused before any work: {detail}. "
+        f"Check the spelling and type of the key (`guidepipe {stage} --help` lists every key with its "
+        "default value; add a new key with +key=value only if the stage reads it)."
+    )
+
+
+# Launcher plugins that are optional installs: Hydra's config name prefix -> module, pip extra.
+LAUNCHER_PLUGINS = {"submitit_": ("hydra_plugins.hydra_submitit_launcher", "slurm")}
+
+
+def _unparsable(overrides: list[str]) -> str | None:
+    """The first override Hydra's grammar cannot read, if any."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    parser = OverridesParser.create()
+    for item in overrides:
+        try:
+            parser.parse_overrides([item])
+        except Exception:  # OverrideParseException, or a HydraException from a function call in the value
+            return item
+    return None
+
+
+def _missing_launcher(stage: str, detail: str) -> str | None:
+    """The message for a launcher whose Hydra plugin is not installed (hydra/launcher=slurm without
+    hydra-submitit-launcher): Hydra only says it cannot load its config, and "check the spelling"
+    sent users looking for a typo in a correct command."""
+    named = re.findall(r"'hydra/launcher/(\w+)'", detail)  # slurm.yaml names submitit_slurm
+    for prefix, (module, extra) in LAUNCHER_PLUGINS.items():
+        plugin = next((n for n in named if n.startswith(prefix)), None)
+        if plugin and not _installed(module):
+            return (
+                f"guidepipe {stage}: the configuration was refused before any work: the launcher "
+                f"needs Hydra's {plugin} plugin, which is not installed here. Install it with "
+                f"`pip install -e '.[{extra}]'` in the checkout (into the environment guidepipe runs "
+                "in), or leave hydra/launcher out to run the jobs one after another on this machine."
+            )
+    return None
+
+
+def _installed(module: str) -> bool:
+    import importlib.util
+
+    try:
+        return importlib.util.find_spec(module) is not None
+    except ModuleNotFoundError:  # its parent package is missing too
+        return False
+
+
+def _nearest_key(stage: str, key: str, overrides: list[str], conf: Path) -> str | None:
+    """The real key most like a misspelt one (``collect.gmaes`` -> ``collect.games``), if any is close.
+
+    Called inside the failed compose's Hydra context; the config is composed again from the group
+    choices of ``overrides`` (``collect=import``), whose keys are what the user could have meant.
+    """
+    from hydra import compose as hydra_compose
+    from omegaconf import OmegaConf
+
+    from guidepipe.config_checks import all_keys, nearest_key
+
+    groups = {p.name for p in conf.iterdir() if p.is_dir()}  # `epoch=3` is no group choice
+    choices = [o for o in overrides if "=" in o and o.split("=", 1)[0].split("@")[0] in groups]
+    try:
+        cfg = hydra_compose("config", overrides=[f"stage={stage}", *choices])
+    except Exception:  # a bad group choice: no suggestion rather than a second error
+        return None
+    known = [k for k in all_keys(OmegaConf.to_container(cfg, resolve=False)) if not k.startswith("hydra")]
+    return nearest_key(key, known)
