@@ -20,7 +20,8 @@ import torch
 from omegaconf import OmegaConf
 
 from guidepipe.algos.networks import make_policy
-from guidepipe.algos.trainer import TrainData, Trainer
+from guidepipe.algos.train_data import TrainData
+from guidepipe.algos.trainer import Trainer
 from guidepipe.config import ModelConfig, TrainConfig
 
 ROWS, FEATURES, BATCH, EPOCHS = 20_000, 1082, 256, 3

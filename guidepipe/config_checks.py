@@ -87,7 +87,7 @@ def check_device(cfg: DictConfig) -> None:
     device = OmegaConf.select(cfg, "train.device", default="auto")
     if device in ("auto", "cpu"):
         return
-    from guidepipe.algos.trainer import pick_device
+    from guidepipe.algos.device import pick_device
     from guidepipe.errors import GuidepipeError
 
     try:

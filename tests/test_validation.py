@@ -9,7 +9,7 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-from guidepipe.algos.trainer import pick_device
+from guidepipe.algos.device import pick_device
 from guidepipe.cli import compose
 from guidepipe.errors import ConfigError, GuidepipeError
 from guidepipe.stages import STAGES

@@ -24,8 +24,8 @@ import numpy as np
 import torch
 
 from guidepipe.algos.checkpoint import load_checkpoint
+from guidepipe.algos.device import pick_device
 from guidepipe.algos.networks import make_policy
-from guidepipe.algos.trainer import pick_device
 from guidepipe.env.params import EnvParams, State
 from guidepipe.errors import GuidepipeError
 from guidepipe.representations.history import PastPositions

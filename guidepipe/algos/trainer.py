@@ -26,6 +26,7 @@ import numpy as np
 import torch
 
 from guidepipe.algos.checkpoint import FORMAT, VERSION, atomic_save, load_checkpoint
+from guidepipe.algos.device import pick_device
 from guidepipe.algos.losses import (
     advantage,
     bc_loss,
@@ -36,38 +37,11 @@ from guidepipe.algos.losses import (
     normalized_advantage,
 )
 from guidepipe.algos.networks import make_critic, make_policy
+from guidepipe.algos.train_data import TrainData
 from guidepipe.errors import GuidepipeError
 
 FILTERS = ("none", "exp", "binary")
 MAX_IN_MEMORY = 6 * 2**30  # bytes of observations we are willing to hold as one tensor
-
-
-@dataclass
-class TrainData:
-    """What the trainer needs from a processed dataset; rows are transitions."""
-
-    obs: np.ndarray  # (N, *shape), float32 features or uint8 images (a memmap is fine)
-    actions: np.ndarray  # (N,) int64
-    rewards: np.ndarray  # (N,) float32
-    terminal: np.ndarray  # (N,) bool
-    next_index: np.ndarray  # (N,) int64, row of the next transition, -1 after the last row
-    train_idx: np.ndarray  # rows of the training split
-    val_idx: np.ndarray  # rows of the validation split
-
-    @classmethod
-    def from_processed(cls, ds: Any) -> TrainData:
-        """From a ``ProcessedDataset`` (obs memmap + transitions DataFrame with a ``split`` column)."""
-        tr = ds.transitions
-        split = tr["split"].to_numpy()
-        return cls(
-            obs=ds.obs,
-            actions=tr["action"].to_numpy(np.int64),
-            rewards=tr["reward"].to_numpy(np.float32),
-            terminal=tr["terminal"].to_numpy(bool),
-            next_index=tr["next_index"].to_numpy(np.int64),
-            train_idx=np.flatnonzero(split == "train"),
-            val_idx=np.flatnonzero(split == "val"),
-        )
 
 
 @dataclass
@@ -79,33 +53,6 @@ class FitResult:
     best_path: Path
     last_path: Path
     history: list[dict] = field(default_factory=list)
-
-
-def pick_device(name: str) -> torch.device:
-    """``auto``: cuda when available, else cpu; cpu, cuda, cuda:N or mps if this machine has it."""
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    fix = "use train.device=auto (cuda when present, else cpu) or train.device=cpu"
-    try:
-        device = torch.device(name)
-    except RuntimeError:
-        raise GuidepipeError(f"train.device={name} is not a device name; {fix}.") from None
-    if device.type == "cuda":
-        count = torch.cuda.device_count() if torch.cuda.is_available() else 0
-        if (device.index or 0) >= count:
-            have = f"{count} CUDA device(s), cuda:0 to cuda:{count - 1}" if count else "no usable CUDA device"
-            raise GuidepipeError(
-                f"train.device={name} is not available: this machine has {have} (torch {torch.__version__}); "
-                f"{fix}."
-            )
-    elif device.type == "mps":
-        if not torch.backends.mps.is_available():
-            raise GuidepipeError(
-                f"train.device={name} is not available: this machine has no MPS device; {fix}."
-            )
-    elif device.type != "cpu":
-        raise GuidepipeError(f"train.device={name}: guidepipe runs on auto, cpu, cuda, cuda:N or mps; {fix}.")
-    return device
 
 
 class Trainer:

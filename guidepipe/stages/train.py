@@ -246,7 +246,8 @@ def training_threads(configured: int) -> int:
 def _fit(cfg, dataset, run_dir: Path, stable: Path, resolved: dict, tracker, force: bool):
     import torch
 
-    from guidepipe.algos.trainer import TrainData, Trainer
+    from guidepipe.algos.train_data import TrainData
+    from guidepipe.algos.trainer import Trainer
 
     torch.set_num_threads(training_threads(int(cfg.train.threads)))
     meta = {

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from omegaconf import OmegaConf
 
-from guidepipe.algos.trainer import TrainData
+from guidepipe.algos.train_data import TrainData
 from guidepipe.config import ModelConfig, TrainConfig
 
 

@@ -4,7 +4,8 @@ import numpy as np
 import torch
 from algos_data import configs
 
-from guidepipe.algos.trainer import TrainData, Trainer
+from guidepipe.algos.train_data import TrainData
+from guidepipe.algos.trainer import Trainer
 from guidepipe.representations.symmetry import lidar_symmetries
 
 N_RAYS = 8

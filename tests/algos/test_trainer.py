@@ -7,7 +7,9 @@ import pytest
 import torch
 from algos_data import classification_data, configs, mixed_quality_data
 
-from guidepipe.algos.trainer import TrainData, Trainer, load_checkpoint
+from guidepipe.algos.checkpoint import load_checkpoint
+from guidepipe.algos.train_data import TrainData
+from guidepipe.algos.trainer import Trainer
 from guidepipe.errors import GuidepipeError
 
 
