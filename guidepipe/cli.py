@@ -222,6 +222,16 @@ def _hydra_run(stage: str, overrides: list[str], multirun: bool, flags: tuple[st
 
             stopped = isinstance(err, KeyboardInterrupt) or code in (130, 143)
             end_open_sweeps("KILLED" if stopped else "FAILED")
+        if isinstance(err, KeyboardInterrupt) and multirun and "debug=true" not in overrides:
+            # Ctrl-C reached the sweep's own process (joblib's workers ignore it and are killed):
+            # the jobs' messages, not a traceback of joblib's wait loop
+            print(
+                f"\nguidepipe {stage} -m: interrupted. The jobs that finished are complete and the same "
+                "command reuses them; the stopped jobs left nothing half-written, and their MLflow runs "
+                "are marked KILLED.",
+                file=sys.stderr,
+            )
+            sys.exit(130)
         raise
 
 

@@ -30,6 +30,7 @@ from hydra.experimental.callback import Callback
 from guidepipe.errors import GuidepipeError
 
 PARENT_FILE = "mlflow_parent.json"
+LOCAL_LAUNCHERS = ("basic", "joblib", "local")  # hydra/launcher choices whose jobs run on this machine
 
 
 class Tracker(Protocol):
@@ -227,7 +228,11 @@ class MlflowTracker:
                 )
             except Exception as err:  # the store, not the stage, failed
                 raise store_error(self.uri, err) from err
-            yield run
+            try:
+                yield run
+            except KeyboardInterrupt:  # Ctrl-C or SIGTERM: MLflow's own exit would say FAILED
+                self.mlflow.end_run("KILLED")
+                raise
 
     def log_params(self, params: dict) -> None:
         self.mlflow.log_params({k: str(v)[:6000] for k, v in params.items()})
@@ -289,7 +294,7 @@ class MultirunParent(Callback):
         tags = {"git_commit": git_commit(), **tracker.tags, **tags}
         client = tracker.mlflow.MlflowClient()
         run = client.create_run(tracker.experiment_id, run_name=f"{config.stage}-sweep", tags=tags)
-        info = {"run_id": run.info.run_id, "uri": tracker.uri}
+        info = {"run_id": run.info.run_id, "uri": tracker.uri, "local": launcher in LOCAL_LAUNCHERS}
         (sweep_dir / PARENT_FILE).write_text(json.dumps(info))
         _open_sweeps.append(info)
 
@@ -303,10 +308,21 @@ _open_sweeps: list[dict] = []  # parent runs this process opened and has not end
 
 
 def end_sweep(info: dict, status: str) -> None:
-    """End a multirun's parent run as FINISHED, FAILED or KILLED."""
+    """End a multirun's parent run as FINISHED, FAILED or KILLED. A sweep stopped early on this machine
+    also ends its jobs' runs that are still open as KILLED: joblib kills its workers outright, so their
+    runs would stay RUNNING for good (a cluster's jobs may still be running, and end their own)."""
     import mlflow
 
-    mlflow.MlflowClient(tracking_uri=info["uri"]).set_terminated(info["run_id"], status=status)
+    client = mlflow.MlflowClient(tracking_uri=info["uri"])
+    if status != "FINISHED" and info.get("local"):
+        parent = client.get_run(info["run_id"])
+        children = client.search_runs(
+            [parent.info.experiment_id],
+            filter_string=f"tags.mlflow.parentRunId = '{info['run_id']}' and attributes.status = 'RUNNING'",
+        )
+        for child in children:
+            client.set_terminated(child.info.run_id, status="KILLED")
+    client.set_terminated(info["run_id"], status=status)
     if info in _open_sweeps:
         _open_sweeps.remove(info)
 

@@ -12,7 +12,15 @@ import pytest
 from omegaconf import OmegaConf
 
 from guidepipe.errors import GuidepipeError
-from guidepipe.tracking import MlflowTracker, NullTracker, end_open_sweeps, flatten, make_tracker, resolve_uri
+from guidepipe.tracking import (
+    MlflowTracker,
+    NullTracker,
+    end_open_sweeps,
+    end_sweep,
+    flatten,
+    make_tracker,
+    resolve_uri,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -249,6 +257,36 @@ def test_a_sweep_that_stops_early_ends_its_parent_run(tmp_path):
         assert client.get_run(run.info.run_id).info.status == status and not tracking._open_sweeps
 
 
+def test_an_interrupted_run_ends_killed_not_failed(tmp_path):
+    """MLflow's own exit marks any exception FAILED; Ctrl-C (and SIGTERM, raised as an interrupt) is a
+    stopped run, not a broken one."""
+    tracker = MlflowTracker("sqlite:///outputs/mlflow.db", "stopped", root=tmp_path)
+    with pytest.raises(KeyboardInterrupt), tracker.run("stopped", tags={}) as run:
+        raise KeyboardInterrupt
+    with pytest.raises(ValueError), tracker.run("broken", tags={}) as broken:
+        raise ValueError("a bug")
+    client = _client(tracker.uri)
+    assert client.get_run(run.info.run_id).info.status == "KILLED"
+    assert client.get_run(broken.info.run_id).info.status == "FAILED"
+
+
+@pytest.mark.parametrize("local", [True, False])
+def test_a_stopped_local_sweep_ends_its_open_job_runs_killed(tmp_path, local):
+    """joblib kills its workers outright, so a job's run stayed RUNNING; a cluster's jobs may still run."""
+    tracker = MlflowTracker("sqlite:///outputs/mlflow.db", "sweep", root=tmp_path)
+    client = _client(tracker.uri)
+    parent = client.create_run(tracker.experiment_id, run_name="collect-sweep")
+    tags = {"mlflow.parentRunId": parent.info.run_id}
+    open_job = client.create_run(tracker.experiment_id, run_name="job-0", tags=tags)
+    done_job = client.create_run(tracker.experiment_id, run_name="job-1", tags=tags)
+    client.set_terminated(done_job.info.run_id, status="FINISHED")
+    other = client.create_run(tracker.experiment_id, run_name="not-of-this-sweep")
+    end_sweep({"run_id": parent.info.run_id, "uri": tracker.uri, "local": local}, "KILLED")
+    status = {r: client.get_run(r.info.run_id).info.status for r in (parent, open_job, done_job, other)}
+    assert status[parent] == "KILLED" and status[done_job] == "FINISHED" and status[other] == "RUNNING"
+    assert status[open_job] == ("KILLED" if local else "RUNNING")
+
+
 @pytest.mark.slow  # two guidepipe processes: about 15 s
 def test_a_failed_job_of_a_cli_sweep_marks_its_parent_failed(tmp_path):
     """The second job reuses the first's collect.name with other settings, which collect refuses."""
@@ -275,3 +313,41 @@ def test_a_sqlite_uri_with_a_query_keeps_working(tmp_path):
         with MlflowTracker(uri, name).run("a", tags={}):
             pass
     assert sorted(p.name for p in tmp_path.iterdir()) == ["x.db"]
+
+
+@pytest.mark.slow  # a two-job joblib sweep, interrupted once both jobs' runs are open: about 20 s
+def test_ctrl_c_in_a_joblib_sweep_ends_every_run_killed_without_a_traceback(tmp_path):
+    """Ctrl-C (SIGINT to the terminal's process group) printed joblib's traceback, and the jobs' runs,
+    whose workers joblib kills outright, stayed RUNNING."""
+    import contextlib
+    import os
+    import signal
+    import time
+
+    def own_group_with_default_sigint():  # a shell started in the background ignores SIGINT
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        os.setsid()
+
+    args = [sys.executable, "-m", "guidepipe.cli", "collect", "-m", "hydra/launcher=local", "collect.games=5000",
+            "collect.seed=1,2", "collect.name=s${collect.seed}", f"paths.root={tmp_path}"]  # fmt: skip
+    proc = subprocess.Popen(
+        args, cwd=tmp_path, preexec_fn=own_group_with_default_sigint, stderr=subprocess.PIPE, text=True
+    )
+    uri = resolve_uri("sqlite:///outputs/mlflow.db", tmp_path)
+    deadline, running = time.monotonic() + 120, 0
+    try:
+        while running < 3 and time.monotonic() < deadline and proc.poll() is None:  # the parent and 2 jobs
+            time.sleep(0.5)
+            if list(tmp_path.glob("outputs/multirun/*/*/mlflow_parent.json")):  # the store is made
+                found = _client(uri).search_runs(["0", "1"], filter_string="attributes.status = 'RUNNING'")
+                running = len(found)
+        assert running == 3, "the sweep's runs did not all start"
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130 and "Traceback" not in err and "interrupted" in err, err[-3000:]
+    runs = _client(uri).search_runs(["0", "1"])
+    assert len(runs) == 3 and {r.info.status for r in runs} == {"KILLED"}
+    assert not list((tmp_path / "data").glob("raw/*"))  # nothing half-written (a tmp dir is hidden)
