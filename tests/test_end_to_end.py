@@ -62,6 +62,10 @@ def test_guidepipe_all_runs_end_to_end_and_reuses_its_outputs(tmp_path):
     metrics = evaluations[0].data.metrics  # the newest first
     assert metrics["bc.1-obs.n_seeds"] == 2 and "afbc-128.seed1.1-obs.success_rate" in metrics
     assert metrics["bc.1-obs.success_rate"] == pytest.approx(means["bc", "1-obs"]["success_rate"])
+    for stage in ("evaluate", "report"):  # the data their learned agents were trained on, to filter by
+        tags = client.search_runs([experiment.experiment_id], f"tags.stage = '{stage}'")[0].data.tags
+        assert tags["repr"] == "lidar" and tags["collect"] == "scripted", (stage, tags)
+        assert tags["dataset"].startswith("scripted-lidar-"), (stage, tags)
 
     planned = guidepipe(
         "evaluate", "experiment=smoke", f"paths.root={tmp_path}", "collect.games=8", "evaluate.games=10",

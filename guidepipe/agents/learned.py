@@ -91,7 +91,14 @@ class LearnedAgent:
             policy, representation, device, greedy, loop_breaking, seed, name=name, temperature=temperature
         )
         dataset = ckpt.get("dataset", {}).get("name", "?")
-        agent.source = {"checkpoint": str(path), "run": Path(path).parent.name, "dataset": dataset}
+        collect = ckpt.get("config", {}).get("collect", {}).get("name", "?")
+        agent.source = {
+            "checkpoint": str(path),
+            "run": Path(path).parent.name,
+            "dataset": dataset,
+            "repr": representation.name,
+            "collect": collect,
+        }
         return agent
 
     def reset(self, state: State) -> None:

@@ -75,6 +75,13 @@ def summarize(
     return row
 
 
+# The columns every results row has before its paired comparisons, in summarize's order.
+ROW_KEYS = (
+    "agent", "suite", "games", "successes", "success_rate", "success_ci_low", "success_ci_high",
+    "human_collision_rate", *(f"collision_{name}_rate" for name in COLLISION_CAUSES.values()),
+    "timeout_rate", "loop_rate", "stall_rate", "mean_steps_to_success", "robot_bumps_per_game", "mean_return",
+)  # fmt: skip
+
 # The paired comparisons of a results row: against whom -> (difference, interval low, high) keys.
 # The baseline's keys are the oldest and keep their short interval names.
 PAIRED_COLUMNS = {

@@ -23,6 +23,7 @@ from guidepipe.env.params import SIMULATOR_VERSION
 from guidepipe.evaluation.agents import build_agents, checkpoint_for
 from guidepipe.evaluation.metrics import (
     PAIRED_COLUMNS,
+    ROW_KEYS,
     format_rate,
     is_missing,
     loop_flags,
@@ -45,6 +46,9 @@ from guidepipe.stages.variants import PLAN_SUFFIX, split_name
 
 PAIRED_KEYS = tuple(key for keys in PAIRED_COLUMNS.values() for key in keys)  # each with its interval
 LOOKAHEAD_KEYS = ("lookahead_searched_rate", "lookahead_replaced_rate")  # agents with lookahead only
+# results.csv's header whoever played: a comparison without its partner (no baseline played) or a
+# lookahead rate of an agent without lookahead is an empty cell, so every reader meets one header
+RESULTS_COLUMNS = (*ROW_KEYS, "n_obstacles", *PAIRED_KEYS, *LOOKAHEAD_KEYS)
 
 
 def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
@@ -88,6 +92,7 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
                 _print_row(row)
             for row in summary:
                 _print_summary(row)
+            print(f"results: {out / 'results.csv'}")
         table = pd.DataFrame(rows)
         for row in rows:
             tracker.log_metrics(_row_metrics(_metric_prefix(row["agent"], row["suite"]), row))
@@ -164,10 +169,17 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
     first = (train_seeds(cfg) or [None])[0]
     shown = {key: example for key, example in examples.items() if split_seed(key[0])[1] in (None, first)}
     out.mkdir(parents=True, exist_ok=True)
-    _write_gifs(out / "gifs", shown, int(cfg.evaluate.gifs))
+    gifs = _write_gifs(out / "gifs", shown, int(cfg.evaluate.gifs))
     _write_games(out / "games.parquet", pd.concat(games, ignore_index=True))
-    _write_results(out, cfg, pd.DataFrame(rows), _learned_sources(agents), summary)
+    _write_results(out, cfg, results_table(rows), _learned_sources(agents), summary, [g.name for g in gifs])
     return rows
+
+
+def results_table(rows: list[dict]) -> pd.DataFrame:
+    """The rows under RESULTS_COLUMNS, in that order (a missing figure is an empty cell)."""
+    unknown = {key for row in rows for key in row} - set(RESULTS_COLUMNS)
+    assert not unknown, f"results columns missing from RESULTS_COLUMNS: {sorted(unknown)}"
+    return pd.DataFrame(rows).reindex(columns=list(RESULTS_COLUMNS))
 
 
 def _play_all(cfg: DictConfig, agents: dict, suites: list) -> dict:
@@ -283,7 +295,7 @@ def _vs(row: dict, other: str) -> str:
 
 # 2: collision causes (collision_random_step_rate, ...); 3: AFBC paired with BC; 4: games.parquet;
 # 5: a loop needs the robot itself to cycle (a robot pinned to an obstacle is a stall), stall_rate
-RESULTS_VERSION = 5
+RESULTS_VERSION = 6  # 6: one header whoever played, results.json names its GIFs
 
 
 def _cache_dir(cfg: DictConfig, agents: dict) -> Path:
@@ -322,16 +334,27 @@ def _cache_dir(cfg: DictConfig, agents: dict) -> Path:
 
 
 def _cached_rows(cache: Path) -> list[dict] | None:
-    """The rows of a cache entry; None if there is none, or it is unreadable (then it is replayed
-    and rewritten: the cache holds derived results only)."""
+    """The rows of a cache entry; None if there is none, or it is unreadable or lacks one of its files
+    (then it is replayed and rewritten: the cache holds derived results only)."""
     path = cache / "results.json"
     if not path.exists():
         return None
     try:
-        rows = json.loads(path.read_text())["rows"]
+        results = json.loads(path.read_text())
+        rows = results["rows"]
         rows[0]["success_rate"]
+        files = [
+            "results.csv",
+            "games.parquet",
+            *(["seed_summary.csv"] if results.get("seed_summary") else []),
+        ]
+        files += [f"gifs/{name}" for name in results["gifs"]]
     except (ValueError, KeyError, IndexError, TypeError) as err:
         print(f"note: cached results {path} are unreadable ({type(err).__name__}); playing the games again.")
+        return None
+    missing = [name for name in files if not (cache / name).is_file()]
+    if missing:
+        print(f"note: cached results {cache} lack {', '.join(missing[:3])}; playing the games again.")
         return None
     return rows
 
@@ -363,10 +386,11 @@ def _learned_sources(agents: dict) -> dict:
 
 
 def _write_results(
-    out: Path, cfg: DictConfig, table: pd.DataFrame, sources: dict, summary: list[dict]
+    out: Path, cfg: DictConfig, table: pd.DataFrame, sources: dict, summary: list[dict], gifs: list[str]
 ) -> None:
     """results.csv and results.json; with evaluate.train_seeds also seed_summary.csv (the mean over
-    seeds per agent and suite), which results.json holds as ``seed_summary``."""
+    seeds per agent and suite), which results.json holds as ``seed_summary``. results.json names the
+    run's GIFs, so a reader can tell a GIF that is missing from one never made."""
     atomic_write_text(out / "results.csv", table.to_csv(index=False))
     payload = {
         "env": cfg.env.name,
@@ -374,6 +398,7 @@ def _write_results(
         "games": int(cfg.evaluate.games),
         "seed": int(cfg.evaluate.seed),
         "learned_agents": sources,
+        "gifs": gifs,
         "rows": json.loads(table.to_json(orient="records")),
     }
     if summary:

@@ -15,51 +15,11 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from guidepipe.data.atomic import atomic_dir
-from guidepipe.errors import GuidepipeError
 from guidepipe.report import tables
 from guidepipe.report.html import to_html
+from guidepipe.report.results_file import find_results, missing_gifs
 from guidepipe.representations import REGISTRY
 from guidepipe.representations.base import OPTIONAL, Options
-
-
-def find_results(cfg: DictConfig) -> Path:
-    """results.json named by report.results, or the one of the latest evaluate run."""
-    root = Path(cfg.paths.root)
-    if cfg.report.results:
-        path = Path(cfg.report.results)
-        path = path if path.is_absolute() else root / path
-    else:
-        latest = root / cfg.paths.outputs / "evaluate" / "latest.json"
-        if not latest.exists():
-            raise GuidepipeError(
-                f"no evaluation results to report on ({latest} is missing); run `guidepipe evaluate` "
-                "first, or point report.results at a results.json."
-            )
-        try:
-            path = Path(json.loads(latest.read_text())["run_dir"]) / "results.json"
-        except (ValueError, KeyError, TypeError) as err:
-            raise GuidepipeError(
-                f"{latest} does not name an evaluate run ({type(err).__name__}: {err}); run `guidepipe "
-                "evaluate` again to rewrite it, or point report.results at a results.json."
-            ) from err
-        if not path.exists():
-            raise GuidepipeError(
-                f"the latest evaluate run ({latest}) names {path}, which no longer exists; run `guidepipe "
-                "evaluate` again, or point report.results at a results.json."
-            )
-    if not path.exists():
-        raise GuidepipeError(
-            f"report.results: {path} does not exist; give the results.json of an evaluate run."
-        )
-    try:
-        data = json.loads(path.read_text())
-        data["rows"][0]["success_rate"]
-    except (ValueError, KeyError, IndexError, TypeError) as err:
-        raise GuidepipeError(
-            f"{path} is not an evaluate results file ({type(err).__name__}: {err}); "
-            "rerun `guidepipe evaluate` to write a complete one."
-        ) from err
-    return path
 
 
 def training_runs(cfg: DictConfig, learned: dict | None = None) -> dict[str, dict]:
@@ -129,9 +89,11 @@ def run(cfg: DictConfig, tracker) -> dict:
         _write_report(cfg, tmp, results, results_path, plots)
     # which evaluation it reports, so the UI can match the two runs
     tags = {"stage": "report", "results": str(results_path), "env": results.get("env", "")}
-    datasets = sorted({s.get("dataset", "") for s in (results.get("learned_agents") or {}).values()} - {""})
-    if datasets:  # the processed data its learned agents were trained on
-        tags["dataset"] = ",".join(datasets)
+    sources = (results.get("learned_agents") or {}).values()
+    for key in ("dataset", "repr", "collect"):  # the data its learned agents were trained on
+        found = sorted({str(source.get(key, "")) for source in sources} - {"", "?"})
+        if found:
+            tags[key] = ",".join(found)
     with tracker.run("report", tags=tags):
         tracker.log_params({"results": str(results_path), "games": results.get("games", "")})
         tracker.log_config(OmegaConf.to_container(cfg, resolve=True))
@@ -162,6 +124,13 @@ def _write_report(cfg: DictConfig, tmp: Path, results: dict, results_path: Path,
     sections += _training_sections(cfg, tmp, plots, results.get("learned_agents"))
     sections += _representation_sections(cfg)
     sections += _gif_sections(results_path.parent, tmp)
+    lost = missing_gifs(results, results_path.parent)
+    if lost:
+        print(
+            f"note: {len(lost)} of the GIFs {results_path.name} names are missing from {results_path.parent / 'gifs'} "
+            f"({', '.join(lost[:3])}{', ...' if len(lost) > 3 else ''}); the report shows the others. "
+            "`guidepipe evaluate evaluate.reuse=false` with the same settings writes them again."
+        )
     intro = (
         f"Evaluation: env `{results['env']}`, human model `{results['human']}`, {results['games']} games "
         f"per suite, suite seed {results['seed']}; every agent played the same games with the same human "

@@ -129,3 +129,38 @@ def test_a_robustness_test_plays_the_agents_trained_on_the_default_human(compose
     assert env_params(noisy.env, noisy.human).human.epsilon == 0.25
     collected = compose_cfg("human@collect_human=noisy", stage="evaluate")
     assert checkpoint_for(collected, "afbc-256") != checkpoint_for(default, "afbc-256")
+
+
+def test_results_have_one_header_whoever_played(compose_cfg, tmp_path):
+    """Without the baseline the paired columns were left out, so a reader's columns depended on the
+    agents; now they are empty cells."""
+    import pandas as pd
+
+    headers = []
+    for i, agents in enumerate(("[baseline]", "[oracle]", "[baseline,oracle]")):
+        cfg = compose_cfg(f"agent.agents={agents}", "evaluate.suites=[0]", "evaluate.games=4", "evaluate.gifs=0",
+                          stage="evaluate")  # fmt: skip
+        evaluate.run(cfg, NullTracker(), out_dir=tmp_path / f"run{i}")
+        headers.append(list(pd.read_csv(tmp_path / f"run{i}" / "results.csv").columns))
+    assert headers[0] == headers[1] == headers[2] == list(evaluate.RESULTS_COLUMNS)
+    alone = pd.read_csv(tmp_path / "run1" / "results.csv")
+    assert alone["diff_vs_baseline"].isna().all()  # the oracle alone has no baseline to pair with
+    both = pd.read_csv(tmp_path / "run2" / "results.csv").set_index("agent")
+    assert not pd.isna(both.loc["oracle", "diff_vs_baseline"])
+
+
+def test_a_cache_entry_missing_a_file_is_played_again(compose_cfg, tmp_path, capsys):
+    """A cache entry with a file deleted was reused: the run crashed copying it to MLflow, leaving a
+    half-written run dir, or (the GIFs) lost them without a word."""
+    overrides = ("agent.agents=[baseline]", "evaluate.suites=[0]", "evaluate.games=6", "evaluate.gifs=1")
+    cfg = compose_cfg(*overrides, stage="evaluate")
+    evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "run1")
+    gifs = json.loads((tmp_path / "run1" / "results.json").read_text())["gifs"]
+    assert gifs and sorted(p.name for p in (tmp_path / "run1" / "gifs").iterdir()) == sorted(gifs)
+    (cache,) = (tmp_path / "outputs" / "evaluate" / "cache").iterdir()
+    for lost in ("games.parquet", f"gifs/{gifs[0]}"):
+        (cache / lost).unlink()
+        capsys.readouterr()
+        evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "again")
+        assert f"lack {lost}; playing the games again" in capsys.readouterr().out
+        assert (tmp_path / "again" / lost).is_file() and (cache / lost).is_file()  # played and stored

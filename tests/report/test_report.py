@@ -105,6 +105,47 @@ def test_report_refuses_a_broken_results_file(compose_cfg, tmp_path):
     assert not (tmp_path / "outputs" / "report").exists()
 
 
+@pytest.mark.parametrize(
+    ("change", "named"),
+    [
+        (lambda row: row.pop("success_ci_low"), "row 0 (baseline on 0-obs) has no `success_ci_low`"),
+        (lambda row: row.update(success_rate="abc"), "`success_rate`='abc', not a number"),
+        (lambda row: row.update(games=None), "`games`=None, not a number"),
+    ],
+)
+def test_report_names_the_row_it_cannot_read(compose_cfg, tmp_path, results_file, change, named):
+    """A row without a figure the tables print, or with text in it, was a KeyError or ValueError
+    traceback from the middle of a table."""
+    data = json.loads(results_file.read_text())
+    change(data["rows"][0])
+    results_file.write_text(json.dumps(data))
+    cfg = compose_cfg(f"report.results={results_file}", stage="report")
+    with pytest.raises(GuidepipeError, match="not an evaluate results file") as caught:
+        report.run(cfg, NullTracker())
+    assert named in str(caught.value) and not (tmp_path / "outputs" / "report").exists()
+
+
+def test_report_results_may_name_the_run_dir_but_not_its_csv(compose_cfg, tmp_path, results_file):
+    """A folder was an IsADirectoryError traceback; results.csv was called incomplete."""
+    report.run(compose_cfg(f"report.results={results_file.parent}", stage="report"), NullTracker())
+    assert "95.0 [" in (tmp_path / "outputs" / "report" / "report.md").read_text()
+    csv = results_file.parent / "results.csv"
+    csv.write_text("agent,suite\n")
+    with pytest.raises(GuidepipeError, match=f"report.results={results_file}"):
+        report.run(compose_cfg(f"report.results={csv}", stage="report"), NullTracker())
+
+
+def test_a_gif_missing_from_the_run_is_named(compose_cfg, tmp_path, results_file, capsys):
+    """results.json names the run's GIFs: one deleted since was dropped from the report silently."""
+    data = json.loads(results_file.read_text())
+    data["gifs"] = ["afbc-256-1-obs-success-3.gif", "afbc-256-1-obs-collision-7.gif"]
+    results_file.write_text(json.dumps(data))
+    report.run(compose_cfg(f"report.results={results_file}", stage="report"), NullTracker())
+    out = capsys.readouterr().out
+    assert "1 of the GIFs results.json names are missing" in out and "afbc-256-1-obs-collision-7.gif" in out
+    assert "afbc-256-1-obs-success-3.gif" in (tmp_path / "outputs" / "report" / "report.md").read_text()
+
+
 def test_training_table_lists_the_evaluated_checkpoints_and_their_dataset(
     compose_cfg, tmp_path, results_file
 ):
