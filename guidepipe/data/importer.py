@@ -66,6 +66,8 @@ PLAIN_LABEL_ACTION = np.array([LEFT, RIGHT, UP, DOWN, STAY])
 # File names as any case (game_data_07.CSV, as some tools export): the number is what pairs them.
 GAME_RE = re.compile(r"game_data_(\d+)\.csv$", re.IGNORECASE)
 MAP_RE = re.compile(r"map_data_(\d+)\.csv$", re.IGNORECASE)
+EMPTY_ROW = re.compile(r"^[ \t,]+$", re.MULTILINE)  # read_text has turned CRLF and CR into \n
+NAMED_LIKE = re.compile(r"(game|map)_data.*\.csv$", re.IGNORECASE)  # game_data_01_session2.csv, ...
 EPISODE_MAX = np.iinfo(np.int32).max  # a game's number is its episode id (schema: int32)
 OFF_MAP_LEASHES = 1.2  # how far off the map (in leash lengths) a recorded player may be
 FIT_SLACK = 0.5  # units a recorded human may seem inside an obstacle or the goal (check_map_fit)
@@ -132,6 +134,7 @@ def read_csv(path: Path) -> pd.DataFrame:
         )
     try:
         text = path.read_text(encoding="utf-8-sig")  # a byte-order mark is not part of the first name
+        text = EMPTY_ROW.sub("", text)  # a spreadsheet's rows of commas only are blank lines
         if "\x00" in text:  # zeros, as a crash can leave at a file's end, or a binary file
             raise GuidepipeError(
                 f"{path} holds NUL bytes, so it is not a text CSV file (damaged?). {CSV_FIX}"
@@ -205,6 +208,15 @@ def _numbered(directory: Path, pattern: re.Pattern, kind: str) -> dict[int, Path
             )
         found[n] = path
     return found
+
+
+def unmatched_files(directory: Path) -> list[str]:
+    """CSV files named almost like a game or map (``game_data_2 (1).csv``) that the import skips."""
+    return sorted(
+        p.name
+        for p in directory.iterdir()
+        if NAMED_LIKE.match(p.name) and not (GAME_RE.match(p.name) or MAP_RE.match(p.name))
+    )
 
 
 def _id(path: Path, pattern: re.Pattern) -> str:
@@ -547,6 +559,9 @@ def import_recordings(
     numbers = np.array([f.number for f in games])
     maps = schema.maps_frame(numbers, np.stack(goals), padded, mask)
     summary = {"games": len(games), **totals, "human_codes": "plain" if plain else "swapped"}
+    skipped = unmatched_files(directory)
+    if skipped:  # in the manifest only when there are any: a clean folder's manifest is as before
+        summary["skipped_files"] = skipped
     summary["input_hash"] = input_hash(directory, games)
     return pd.concat(frames, ignore_index=True), maps, summary
 

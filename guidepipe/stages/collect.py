@@ -209,6 +209,12 @@ def print_summary(console: Console, manifest: dict, seconds: float) -> None:
             f"{imp['human_move_label_without_motion']}, of them collision frames: {imp['human_collision_frames']}); "
             f"guide label vs motion: {imp['robot_label_motion_disagreements']}; both labels 'none': {imp['both_labels_none']}"
         )
+        if imp.get("skipped_files"):
+            shown = ", ".join(imp["skipped_files"][:5]) + (", ..." if len(imp["skipped_files"]) > 5 else "")
+            console.print(
+                f"  note: {len(imp['skipped_files'])} file(s) named like recordings were skipped ({shown}): only "
+                "game_data_NN.csv and map_data_NN.csv are read; rename a game and its map to import it"
+            )
         if imp.get("human_codes") == "plain":  # the shared recordings swap the human's codes 2 and 3
             console.print(
                 f"  note: the human's codes 2 and 3 read as the guide's (up, down), not swapped as in the shared "

@@ -235,13 +235,16 @@ def _vary(text: str, variant: str) -> str:
         return text + "\n  \n\n"
     if variant == "leading blank line":
         return "\n" + text
+    if variant == "spreadsheet rows of commas":  # as Excel appends below the data
+        empty = "," * lines[0].count(",")
+        return "\n".join([*lines[:2], empty, *lines[2:], empty, empty]) + "\n"
     raise ValueError(variant)
 
 
 @pytest.mark.parametrize(
     "variant",
     ["CRLF line ends", "byte-order mark", "names and values padded", "float values",
-     "columns reversed, one more", "trailing blank lines", "leading blank line"],
+     "columns reversed, one more", "trailing blank lines", "leading blank line", "spreadsheet rows of commas"],
 )  # fmt: skip
 def test_valid_variations_of_the_format_import_the_same_frames(games, variant):
     frames, maps, summary = import_recordings(games, PARAMS)
@@ -373,6 +376,27 @@ def test_file_names_in_upper_case_pair_up_as_in_lower_case(recorded, tmp_path):
         (folder / name).rename(folder / name.replace(".csv", ".CSV"))  # as some tools export
     frames, maps, summary = import_recordings(folder, PARAMS)
     assert maps.episode.tolist() == [0, 1] and summary["games"] == 2
+
+
+def test_files_named_almost_like_recordings_are_named_as_skipped(recorded, tmp_path, compose_cfg, capsys):
+    """game_data_01_session2.csv was skipped without a word: the import reported fewer games."""
+    folder = tmp_path / "rec"
+    for n in (0, 1):
+        recorded.write_game(folder, n, recorded.success_game())
+    for name in ("game_data_01.csv", "map_data_01.csv"):
+        (folder / name).rename(folder / name.replace("_01", "_01_session2"))
+    (folder / "notes.csv").write_text("a,b\n")  # not named like a recording: no note
+    frames, maps, summary = import_recordings(folder, PARAMS)
+    assert summary["games"] == 1 and summary["skipped_files"] == [
+        "game_data_01_session2.csv", "map_data_01_session2.csv"
+    ]  # fmt: skip
+    cfg = compose_cfg("collect=import", f"collect.path={folder}", "collect.name=rec", stage="collect")
+    collect.run(cfg, NullTracker())
+    assert (
+        "2 file(s) named like recordings were skipped (game_data_01_session2.csv" in capsys.readouterr().out
+    )
+    recorded.write_game(tmp_path / "clean", 0, recorded.success_game())
+    assert "skipped_files" not in import_recordings(tmp_path / "clean", PARAMS)[2]
 
 
 def test_a_guide_a_leash_beyond_a_human_off_the_map_is_a_real_game(recorded, tmp_path):
