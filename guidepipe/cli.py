@@ -126,6 +126,9 @@ def group_options(sections: list[str]) -> dict[str, list[str]]:
     return found
 
 
+DEBUG_ON = re.compile(r"\+*debug=(?i:true|yes|on|1)")  # an override asking for tracebacks
+
+
 class Terminated(KeyboardInterrupt):
     """SIGTERM (``kill``, a scheduler cancelling the job) raised like Ctrl-C, so it gets the same clean-up."""
 
@@ -214,24 +217,27 @@ def _hydra_run(stage: str, overrides: list[str], multirun: bool, flags: tuple[st
     # Hydra's flags before the overrides: argparse does not resume the overrides after a flag
     sys.argv = ["guidepipe", *flags, *(["--multirun"] if multirun else []), f"stage={stage}", *overrides]
     try:
-        task()
+        with _sigterm_as_interrupt() if multirun else contextlib.nullcontext():  # the sweep's own process
+            task()
     except BaseException as err:
         code = err.code if isinstance(err, SystemExit) else None
+        ended = []
         if not isinstance(err, SystemExit) or code not in (0, None):
             from guidepipe.tracking import end_open_sweeps
 
             stopped = isinstance(err, KeyboardInterrupt) or code in (130, 143)
-            end_open_sweeps("KILLED" if stopped else "FAILED")
-        if isinstance(err, KeyboardInterrupt) and multirun and "debug=true" not in overrides:
-            # Ctrl-C reached the sweep's own process (joblib's workers ignore it and are killed):
-            # the jobs' messages, not a traceback of joblib's wait loop
+            ended = end_open_sweeps("KILLED" if stopped else "FAILED")
+        if isinstance(err, KeyboardInterrupt) and multirun and not any(map(DEBUG_ON.fullmatch, overrides)):
+            # Ctrl-C or SIGTERM reached the sweep's own process (joblib's workers ignore Ctrl-C and are
+            # killed): the jobs' messages, not a traceback of joblib's wait loop
+            how = "terminated (SIGTERM)" if isinstance(err, Terminated) else "interrupted"
+            runs = " and their MLflow runs end KILLED" if any(info.get("local") for info in ended) else ""
             print(
-                f"\nguidepipe {stage} -m: interrupted. The jobs that finished are complete and the same "
-                "command reuses them; the stopped jobs left nothing half-written, and their MLflow runs "
-                "are marked KILLED.",
+                f"\nguidepipe {stage} -m: {how}. The jobs that finished are complete and the same command "
+                f"reuses them; the stopped jobs left nothing half-written{runs}.",
                 file=sys.stderr,
             )
-            sys.exit(130)
+            sys.exit(143 if isinstance(err, Terminated) else 130)
         raise
 
 

@@ -231,7 +231,8 @@ class MlflowTracker:
             try:
                 yield run
             except KeyboardInterrupt:  # Ctrl-C or SIGTERM: MLflow's own exit would say FAILED
-                self.mlflow.end_run("KILLED")
+                with contextlib.suppress(Exception):  # a store that failed too: the interrupt is the news
+                    self.mlflow.end_run("KILLED")
                 raise
 
     def log_params(self, params: dict) -> None:
@@ -327,8 +328,12 @@ def end_sweep(info: dict, status: str) -> None:
         _open_sweeps.remove(info)
 
 
-def end_open_sweeps(status: str) -> None:
-    """A sweep that stopped early (a job failed, Ctrl-C): its parent would stay RUNNING for good."""
+def end_open_sweeps(status: str) -> list[dict]:
+    """A sweep that stopped early (a job failed, Ctrl-C): its parent would stay RUNNING for good.
+    Returns the sweeps ended."""
+    ended = []
     for info in list(_open_sweeps):
         with contextlib.suppress(Exception):  # the store may be what failed; the job's error is the news
             end_sweep(info, status)
+            ended.append(info)
+    return ended

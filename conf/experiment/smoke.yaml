@@ -12,5 +12,3 @@ evaluate:
   suites: [0, 1]
   games: 20
   gifs: 1
-agent:
-  agents: [baseline, oracle, bc, afbc-128]  # what its pipeline trains, for `guidepipe evaluate experiment=smoke`

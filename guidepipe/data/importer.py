@@ -66,8 +66,10 @@ PLAIN_LABEL_ACTION = np.array([LEFT, RIGHT, UP, DOWN, STAY])
 # File names as any case (game_data_07.CSV, as some tools export): the number is what pairs them.
 GAME_RE = re.compile(r"game_data_(\d+)\.csv$", re.IGNORECASE)
 MAP_RE = re.compile(r"map_data_(\d+)\.csv$", re.IGNORECASE)
-EMPTY_ROW = re.compile(r"^[ \t,]+$", re.MULTILINE)  # read_text has turned CRLF and CR into \n
-NAMED_LIKE = re.compile(r"(game|map)_data.*\.csv$", re.IGNORECASE)  # game_data_01_session2.csv, ...
+# A spreadsheet's rows of commas only after the data (read_text has turned CRLF and CR into \n); one
+# inside a game is still refused, as a frame's row with empty cells
+TRAILING_EMPTY_ROWS = re.compile(r"(\n[ \t,]*)+\Z")
+NAMED_LIKE = re.compile(r"(game|map)_data.*\.csv$", re.IGNORECASE)  # game_data_01_session2.csv, Copy of ...
 EPISODE_MAX = np.iinfo(np.int32).max  # a game's number is its episode id (schema: int32)
 OFF_MAP_LEASHES = 1.2  # how far off the map (in leash lengths) a recorded player may be
 FIT_SLACK = 0.5  # units a recorded human may seem inside an obstacle or the goal (check_map_fit)
@@ -134,7 +136,7 @@ def read_csv(path: Path) -> pd.DataFrame:
         )
     try:
         text = path.read_text(encoding="utf-8-sig")  # a byte-order mark is not part of the first name
-        text = EMPTY_ROW.sub("", text)  # a spreadsheet's rows of commas only are blank lines
+        text = TRAILING_EMPTY_ROWS.sub("\n", text)
         if "\x00" in text:  # zeros, as a crash can leave at a file's end, or a binary file
             raise GuidepipeError(
                 f"{path} holds NUL bytes, so it is not a text CSV file (damaged?). {CSV_FIX}"
@@ -215,7 +217,7 @@ def unmatched_files(directory: Path) -> list[str]:
     return sorted(
         p.name
         for p in directory.iterdir()
-        if NAMED_LIKE.match(p.name) and not (GAME_RE.match(p.name) or MAP_RE.match(p.name))
+        if NAMED_LIKE.search(p.name) and not (GAME_RE.match(p.name) or MAP_RE.match(p.name))
     )
 
 

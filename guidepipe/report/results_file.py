@@ -12,15 +12,16 @@ from omegaconf import DictConfig
 
 from guidepipe.errors import GuidepipeError
 
-# What the report's tables read from every row (and from every seed-summary row): numbers, except
-# the names. Other figures may be null (no baseline played: no paired difference).
+# What the report's tables and its figure of success against obstacle count read from every row (and
+# from every seed-summary row): numbers, except the names. Other figures may be null (no baseline played: no paired difference).
 NAMES = ("agent", "suite")
-NUMBERS = ("games", "success_rate", "success_ci_low", "success_ci_high")
+NUMBERS = ("games", "n_obstacles", "success_rate", "success_ci_low", "success_ci_high")
 RATES = ("human_collision_rate", "timeout_rate", "loop_rate", "robot_bumps_per_game")
 
 
-def find_results(cfg: DictConfig) -> Path:
-    """results.json named by report.results (the file or its run dir), or the latest evaluate run's."""
+def find_results(cfg: DictConfig) -> tuple[Path, dict]:
+    """(path, contents) of the results.json named by report.results (the file or its run dir), or of
+    the latest evaluate run's; checked for what the report reads."""
     root = Path(cfg.paths.root)
     if cfg.report.results:
         path = Path(cfg.report.results)
@@ -33,13 +34,12 @@ def find_results(cfg: DictConfig) -> Path:
         raise GuidepipeError(
             f"report.results: {path} does not exist; give the results.json of an evaluate run (or its folder)."
         )
-    if path.name != "results.json" and path.suffix != ".json":
+    if path.suffix != ".json":
         raise GuidepipeError(
             f"report.results: {path} is not a results.json; the report reads the results.json evaluate "
             f"writes beside it (report.results={path.parent / 'results.json'})."
         )
-    check_results(path)
-    return path
+    return path, read_results(path)
 
 
 def _latest(latest: Path) -> Path:
@@ -63,16 +63,14 @@ def _latest(latest: Path) -> Path:
     return path
 
 
-def check_results(path: Path) -> None:
-    """Raise GuidepipeError naming the first thing of ``path`` the report cannot read."""
+def read_results(path: Path) -> dict:
+    """The contents of ``path``; GuidepipeError naming the first thing the report cannot read."""
     try:
         data = json.loads(path.read_text())
-        rows = data["rows"]
-        problem = None if rows else "it has no rows"
-        for kind, table in (("row", rows), ("seed summary row", data.get("seed_summary") or [])):
-            problem = problem or next(
-                (f"{kind} {i} {p}" for i, row in enumerate(table) if (p := _row_problem(row))), None
-            )
+        problem = None if data["rows"] else "it has no rows"
+        for kind, rows in (("row", data["rows"]), ("seed summary row", data.get("seed_summary") or [])):
+            for i, row in enumerate(rows):
+                problem = problem or (f"{kind} {i} {found}" if (found := _row_problem(row)) else None)
         for key in ("env", "human", "games", "seed"):
             problem = problem or (None if key in data else f"it has no `{key}`")
     except (ValueError, KeyError, TypeError, AttributeError) as err:
@@ -82,6 +80,7 @@ def check_results(path: Path) -> None:
             f"{path} is not an evaluate results file the report can read ({problem}); run `guidepipe "
             "evaluate` again to write a complete one, or point report.results at another run's results.json."
         )
+    return data
 
 
 def _row_problem(row: dict) -> str | None:
@@ -96,8 +95,3 @@ def _row_problem(row: dict) -> str | None:
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
             return f"{label} has `{key}`={value!r}, not a number"
     return None
-
-
-def missing_gifs(results: dict, run_dir: Path) -> list[str]:
-    """The GIFs results.json names (results since version 6 do) that its run dir no longer holds."""
-    return [name for name in results.get("gifs") or [] if not (run_dir / "gifs" / name).is_file()]

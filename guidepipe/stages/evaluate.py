@@ -176,10 +176,10 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
 
 
 def results_table(rows: list[dict]) -> pd.DataFrame:
-    """The rows under RESULTS_COLUMNS, in that order (a missing figure is an empty cell)."""
-    unknown = {key for row in rows for key in row} - set(RESULTS_COLUMNS)
-    assert not unknown, f"results columns missing from RESULTS_COLUMNS: {sorted(unknown)}"
-    return pd.DataFrame(rows).reindex(columns=list(RESULTS_COLUMNS))
+    """The rows under RESULTS_COLUMNS, in that order (a missing figure is an empty cell); a figure not
+    among them (none, tests/evaluation/test_rollout.py checks) would follow, never be dropped."""
+    extra = sorted({key for row in rows for key in row} - set(RESULTS_COLUMNS))
+    return pd.DataFrame(rows).reindex(columns=[*RESULTS_COLUMNS, *extra])
 
 
 def _play_all(cfg: DictConfig, agents: dict, suites: list) -> dict:

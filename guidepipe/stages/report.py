@@ -17,7 +17,7 @@ from omegaconf import DictConfig, OmegaConf
 from guidepipe.data.atomic import atomic_dir
 from guidepipe.report import tables
 from guidepipe.report.html import to_html
-from guidepipe.report.results_file import find_results, missing_gifs
+from guidepipe.report.results_file import find_results
 from guidepipe.representations import REGISTRY
 from guidepipe.representations.base import OPTIONAL, Options
 
@@ -82,8 +82,7 @@ def repr_settings(repr_cfg) -> dict:
 def run(cfg: DictConfig, tracker) -> dict:
     from guidepipe.report import plots
 
-    results_path = find_results(cfg)
-    results = json.loads(results_path.read_text())
+    results_path, results = find_results(cfg)
     out = Path(cfg.paths.root) / cfg.report.dir
     with atomic_dir(out) as tmp:  # an interrupted report leaves the previous one in place
         _write_report(cfg, tmp, results, results_path, plots)
@@ -123,14 +122,7 @@ def _write_report(cfg: DictConfig, tmp: Path, results: dict, results_path: Path,
     sections.append(("Success against obstacle count", "image", "figures/success_vs_obstacles.png"))
     sections += _training_sections(cfg, tmp, plots, results.get("learned_agents"))
     sections += _representation_sections(cfg)
-    sections += _gif_sections(results_path.parent, tmp)
-    lost = missing_gifs(results, results_path.parent)
-    if lost:
-        print(
-            f"note: {len(lost)} of the GIFs {results_path.name} names are missing from {results_path.parent / 'gifs'} "
-            f"({', '.join(lost[:3])}{', ...' if len(lost) > 3 else ''}); the report shows the others. "
-            "`guidepipe evaluate evaluate.reuse=false` with the same settings writes them again."
-        )
+    sections += _gif_sections(results, results_path.parent, tmp)
     intro = (
         f"Evaluation: env `{results['env']}`, human model `{results['human']}`, {results['games']} games "
         f"per suite, suite seed {results['seed']}; every agent played the same games with the same human "
@@ -320,8 +312,20 @@ def _comparison_val_acc(row: dict) -> str:
     return f"{cell} (seed {str(played[0]['train_seeds']).split(',')[0]} only)" if played else cell
 
 
-def _gif_sections(run_dir: Path, tmp: Path) -> list:
-    gifs = sorted((run_dir / "gifs").glob("*.gif")) if (run_dir / "gifs").exists() else []
+def _gif_sections(results: dict, run_dir: Path, tmp: Path) -> list:
+    """The run's GIFs: those its results.json names (results before version 6 name none: every GIF in
+    its gifs/), with a note naming any that are gone."""
+    folder = run_dir / "gifs"
+    named = results.get("gifs")
+    gifs = sorted(folder / name for name in named) if named is not None else sorted(folder.glob("*.gif"))
+    lost = [gif.name for gif in gifs if not gif.is_file()]
+    if lost:
+        print(
+            f"note: {len(lost)} of the GIFs {run_dir / 'results.json'} names are missing from {folder} "
+            f"({', '.join(lost[:3])}{', ...' if len(lost) > 3 else ''}); the report shows the others. "
+            "`guidepipe evaluate evaluate.reuse=false` with the same settings writes them again."
+        )
+    gifs = [gif for gif in gifs if gif.is_file()]
     if not gifs:
         return []
     (tmp / "gifs").mkdir()

@@ -75,6 +75,9 @@ def _break(folder: Path, case: str, header: str) -> str:
     if case == "missing column":
         game.write_text("\n".join(ln.split(",", 1)[1] for ln in lines) + "\n")  # drop P1_X
         return "game_data_01.csv has no column P1_X"
+    if case == "row of commas inside the game":  # a lost frame, unlike the rows a spreadsheet appends
+        game.write_text("\n".join([*lines[:3], "," * lines[0].count(","), *lines[3:]]) + "\n")
+        return "game_data_01.csv row 2 (line 4), column P1_X: an empty cell is not a number"
     if case == "semicolon-separated":
         game.write_text("\n".join(ln.replace(",", ";") for ln in lines) + "\n")
         return "The header holds ';': the file must be comma-separated"
@@ -199,7 +202,7 @@ BROKEN = [
     "both terminal flags", "two map rows", "goal off the map", "obstacle of negative size",
     "obstacle off the map", "start inside an obstacle", "players apart at the start", "only P2_ReachedGoal",
     "a success far from its goal", "human inside an obstacle", "human in the goal before the end",
-    "separator hint line", "dangling link",
+    "separator hint line", "dangling link", "row of commas inside the game",
 ]  # fmt: skip
 
 
@@ -237,7 +240,7 @@ def _vary(text: str, variant: str) -> str:
         return "\n" + text
     if variant == "spreadsheet rows of commas":  # as Excel appends below the data
         empty = "," * lines[0].count(",")
-        return "\n".join([*lines[:2], empty, *lines[2:], empty, empty]) + "\n"
+        return "\n".join([*lines, empty, f" {empty}", empty]) + "\n"
     raise ValueError(variant)
 
 
@@ -385,16 +388,15 @@ def test_files_named_almost_like_recordings_are_named_as_skipped(recorded, tmp_p
         recorded.write_game(folder, n, recorded.success_game())
     for name in ("game_data_01.csv", "map_data_01.csv"):
         (folder / name).rename(folder / name.replace("_01", "_01_session2"))
+    (folder / "Copy of game_data_00.csv").write_bytes((folder / "game_data_00.csv").read_bytes())
     (folder / "notes.csv").write_text("a,b\n")  # not named like a recording: no note
     frames, maps, summary = import_recordings(folder, PARAMS)
     assert summary["games"] == 1 and summary["skipped_files"] == [
-        "game_data_01_session2.csv", "map_data_01_session2.csv"
+        "Copy of game_data_00.csv", "game_data_01_session2.csv", "map_data_01_session2.csv"
     ]  # fmt: skip
     cfg = compose_cfg("collect=import", f"collect.path={folder}", "collect.name=rec", stage="collect")
     collect.run(cfg, NullTracker())
-    assert (
-        "2 file(s) named like recordings were skipped (game_data_01_session2.csv" in capsys.readouterr().out
-    )
+    assert "3 file(s) named like recordings were skipped (Copy of game_data_00.csv" in capsys.readouterr().out
     recorded.write_game(tmp_path / "clean", 0, recorded.success_game())
     assert "skipped_files" not in import_recordings(tmp_path / "clean", PARAMS)[2]
 

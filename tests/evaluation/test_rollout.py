@@ -97,3 +97,20 @@ def test_a_lookahead_row_carries_its_paired_difference_to_the_plain_policy():
     assert row["diff_vs_plain"] == pytest.approx(expected) and expected > 0
     assert row["diff_vs_plain_ci_low"] <= row["diff_vs_plain"] <= row["diff_vs_plain_ci_high"]
     assert "diff_vs_plain" not in summarize("bc", suite.name, stay, baseline)
+
+
+def test_a_row_with_every_comparison_has_exactly_the_results_columns():
+    """results.csv's fixed header (RESULTS_COLUMNS) is written out beside summarize: a figure added to
+    one and not the other would only show once an evaluation has played all its games."""
+    from guidepipe.evaluation.metrics import PAIRED_COLUMNS, ROW_KEYS
+    from guidepipe.stages.evaluate import LOOKAHEAD_KEYS, RESULTS_COLUMNS
+
+    suite = make_suite(EnvParams(), 1, 10, seed=11)
+    played = play(BaselineAgent(), suite)
+    bare = summarize("baseline", suite.name, played, None)
+    assert list(bare) == list(ROW_KEYS)
+    full = summarize("afbc-256+plan", suite.name, played, played, bc=played, plain=played)
+    paired = [key for keys in PAIRED_COLUMNS.values() for key in keys]
+    assert list(full) == [*ROW_KEYS, *paired]
+    # evaluate adds the suite's obstacle count and, for agents with lookahead, its two rates
+    assert list(RESULTS_COLUMNS) == [*ROW_KEYS, "n_obstacles", *paired, *LOOKAHEAD_KEYS]

@@ -142,8 +142,30 @@ def test_a_gif_missing_from_the_run_is_named(compose_cfg, tmp_path, results_file
     results_file.write_text(json.dumps(data))
     report.run(compose_cfg(f"report.results={results_file}", stage="report"), NullTracker())
     out = capsys.readouterr().out
-    assert "1 of the GIFs results.json names are missing" in out and "afbc-256-1-obs-collision-7.gif" in out
+    assert (
+        "1 of the GIFs" in out
+        and "results.json names are missing" in out
+        and "afbc-256-1-obs-collision-7.gif" in out
+    )
     assert "afbc-256-1-obs-success-3.gif" in (tmp_path / "outputs" / "report" / "report.md").read_text()
+
+
+def test_seed_means_and_a_row_without_successes_pass_the_check_and_show(compose_cfg, tmp_path, results_file):
+    """The check refuses what the report cannot read, not what results legitimately leave empty: no
+    success (mean_steps_to_success null) and no paired difference, in rows and in seed means."""
+    data = json.loads(results_file.read_text())
+    data["rows"][0] = _row("baseline", "0-obs", 0, 0, mean_steps_to_success=None)
+    seeds = {"n_seeds": 2, "train_seeds": "0,1", "seed_success_rates": "0.9500,0.9400"}
+    data["seed_summary"] = [
+        data["rows"][0] | {"n_seeds": 1, "train_seeds": "", "seed_success_rates": ""},
+        _row("afbc-256", "1-obs", 1, 189, mean_steps_to_success=None, **seeds),
+    ]
+    data["train_seeds"] = [0, 1]
+    results_file.write_text(json.dumps(data))
+    report.run(compose_cfg(f"report.results={results_file}", stage="report"), NullTracker())
+    md = (tmp_path / "outputs" / "report" / "report.md").read_text()
+    assert "over training seeds 0, 1" in md and "0: 95.0, 1: 94.0" in md and "n=200 x 2 seeds" in md
+    assert "| baseline | 0-obs | 0.0 [0.0, 1.9] n=200 |" in md
 
 
 def test_training_table_lists_the_evaluated_checkpoints_and_their_dataset(
