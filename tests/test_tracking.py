@@ -316,9 +316,13 @@ def test_a_sqlite_uri_with_a_query_keeps_working(tmp_path):
 
 
 @pytest.mark.slow  # a two-job joblib sweep, interrupted once both jobs' runs are open: about 20 s
-def test_ctrl_c_in_a_joblib_sweep_ends_every_run_killed_without_a_traceback(tmp_path):
+@pytest.mark.parametrize(
+    ("how", "code", "said"), [("ctrl-c", 130, "interrupted"), ("kill", 143, "terminated")]
+)
+def test_a_stopped_joblib_sweep_ends_every_run_killed_without_a_traceback(tmp_path, how, code, said):
     """Ctrl-C (SIGINT to the terminal's process group) printed joblib's traceback, and the jobs' runs,
-    whose workers joblib kills outright, stayed RUNNING."""
+    whose workers joblib kills outright, stayed RUNNING; `kill` of the sweep's process (SIGTERM to it
+    alone) killed it at once, leaving every run RUNNING."""
     import contextlib
     import os
     import signal
@@ -342,12 +346,15 @@ def test_ctrl_c_in_a_joblib_sweep_ends_every_run_killed_without_a_traceback(tmp_
                 found = _client(uri).search_runs(["0", "1"], filter_string="attributes.status = 'RUNNING'")
                 running = len(found)
         assert running == 3, "the sweep's runs did not all start"
-        os.killpg(proc.pid, signal.SIGINT)
+        if how == "ctrl-c":
+            os.killpg(proc.pid, signal.SIGINT)
+        else:
+            proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=60)
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)
-    assert proc.returncode == 130 and "Traceback" not in err and "interrupted" in err, err[-3000:]
+    assert proc.returncode == code and "Traceback" not in err and f"collect -m: {said}" in err, err[-3000:]
     runs = _client(uri).search_runs(["0", "1"])
     assert len(runs) == 3 and {r.info.status for r in runs} == {"KILLED"}
     assert not list((tmp_path / "data").glob("raw/*"))  # nothing half-written (a tmp dir is hidden)
