@@ -22,9 +22,22 @@ USAGE = "usage: guidepipe STAGE [-m|--multirun] [key=value ...]   (guidepipe STA
 
 
 def conf_dir() -> Path:
-    """conf/ of the checkout (editable install), or GUIDEPIPE_CONF."""
+    """conf/ of the checkout (editable install), or GUIDEPIPE_CONF (relative: to the current folder)."""
     env = os.environ.get("GUIDEPIPE_CONF")
-    return Path(env) if env else Path(__file__).resolve().parents[1] / "conf"
+    return Path(env).resolve() if env else Path(__file__).resolve().parents[1] / "conf"
+
+
+def _check_conf_dir() -> None:
+    folder = conf_dir()
+    if not (folder / "config.yaml").is_file():
+        which = (
+            f"GUIDEPIPE_CONF={os.environ['GUIDEPIPE_CONF']}" if "GUIDEPIPE_CONF" in os.environ else "conf/"
+        )
+        raise ConfigError(
+            f"{which} names {folder}, which holds no config.yaml: guidepipe composes its config from a copy "
+            "of the checkout's conf/ folder. Point GUIDEPIPE_CONF at such a folder, or unset it to use the "
+            "checkout's conf/."
+        )
 
 
 def print_help() -> None:
@@ -73,11 +86,13 @@ def compose(stage: str, overrides: list[str], multirun: bool = False, ranges: bo
     from hydra.core.global_hydra import GlobalHydra
 
     from guidepipe.config import register_configs
-    from guidepipe.config_checks import check_device, check_known_keys, check_root
+    from guidepipe.config_checks import check_device, check_interpolations, check_known_keys, check_root
     from guidepipe.config_messages import config_message
     from guidepipe.validation import check_ranges
 
     register_configs()
+    _check_conf_dir()
+    outer = GlobalHydra.instance().hydra  # a caller's own Hydra context (a notebook's), put back after
     GlobalHydra.instance().clear()
     try:
         with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
@@ -88,6 +103,10 @@ def compose(stage: str, overrides: list[str], multirun: bool = False, ranges: bo
                 raise ConfigError(config_message(stage, err, overrides, conf_dir())) from err
     finally:
         GlobalHydra.instance().clear()
+        if outer is not None:
+            GlobalHydra.instance().initialize(outer)
+    for cfg in cfgs:  # a reference to no key (${collect.sed}) fails wherever it is first read
+        check_interpolations(cfg, stage)
     check_known_keys(cfgs[0])  # a sweep's values share their keys
     for cfg in cfgs if ranges else ():  # every value of a sweep, before the first job starts
         check_ranges(cfg)
@@ -170,13 +189,13 @@ def run_stage(cfg) -> dict:
             )
             return module.run(cfg, make_tracker(cfg))
     except GuidepipeError as err:
-        _remove_empty_run_dir()  # debug or not: the traceback is the record, an empty run dir is not
+        _remove_empty_run_dir(cfg.stage)  # debug or not: the traceback is the record, an empty run dir is not
         if cfg.debug:
             raise
         print(f"error: {err}", file=sys.stderr)
         sys.exit(err.exit_code)
     except KeyboardInterrupt as err:
-        _remove_empty_run_dir()
+        _remove_empty_run_dir(cfg.stage)
         if cfg.debug:
             raise
         how = "terminated (SIGTERM)" if isinstance(err, Terminated) else "interrupted"
@@ -189,7 +208,7 @@ def run_stage(cfg) -> dict:
         sys.exit(143 if isinstance(err, Terminated) else 130)  # 128 + the signal, as the shell reports it
 
 
-def _remove_empty_run_dir() -> None:
+def _remove_empty_run_dir(stage: str) -> None:
     """A failed run whose dir holds only Hydra's own files (.hydra/, the job log) leaves nothing:
     an empty run dir among real ones reads as a run that happened."""
     import shutil
@@ -202,7 +221,10 @@ def _remove_empty_run_dir() -> None:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     if run_dir.is_dir() and all(p.name == ".hydra" or p.suffix == ".log" for p in run_dir.iterdir()):
         shutil.rmtree(run_dir, ignore_errors=True)
-        for parent in run_dir.parents[:2]:  # runs/<stage>/ and runs/ when this was their only run
+        stage_dir, runs = run_dir.parents[0], run_dir.parents[1]
+        if (runs.name, stage_dir.name) != ("runs", stage):
+            return  # hydra.run.dir elsewhere: its parents are the user's folders
+        for parent in (stage_dir, runs):  # runs/<stage>/ and runs/ when this was their only run
             if parent.is_dir() and not any(parent.iterdir()):
                 parent.rmdir()
 
@@ -250,22 +272,32 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(0)
 
 
-# Stages that make or learn from the collected data: the human they read is collect_human.
+# Stages that make or learn from the collected data: the env and human they read are collect_env and
+# collect_human; env and human are what the agents are evaluated on and against.
 COLLECTION_STAGES = ("collect", "preprocess", "train")
+COLLECTION_SECTIONS = {"env": "collect_env", "human": "collect_human"}
 
 
-def _note_unread_human(stage: str, overrides: list[str]) -> None:
-    """``human=noisy`` sets the human agents are evaluated against; collect, preprocess and train read
-    the collected games' human (human@collect_human): say so rather than ignore it silently."""
+def _note_unread_sections(stage: str, overrides: list[str]) -> None:
+    """``env=mine`` or ``human=noisy`` sets what the agents are evaluated on; collect, preprocess and
+    train read the collected games' (env@collect_env, human@collect_human): say so rather than
+    ignore the override silently."""
     if stage not in COLLECTION_STAGES:
         return
-    given = [o for o in overrides if re.match(r"[+~]*human([.=])", o)]
-    if given:
-        fix = " ".join(o.replace("human=", "human@collect_human=", 1) if o.lstrip("+~").startswith("human=")
-                       else o.replace("human.", "collect_human.", 1) for o in given)  # fmt: skip
+    for section, collected in COLLECTION_SECTIONS.items():
+        given = [o for o in overrides if re.match(rf"[+~]*{section}([.=])", o)]
+        if not given:
+            continue
+        fix = " ".join(o.replace(f"{section}=", f"{section}@{collected}=", 1) if o.lstrip("+~").startswith(f"{section}=")
+                       else o.replace(f"{section}.", f"{collected}.", 1) for o in given)  # fmt: skip
+        what = (
+            "env the agents are evaluated on"
+            if section == "env"
+            else "human the agents are evaluated against"
+        )
         print(
-            f"note: {' '.join(given)} sets the human the agents are evaluated against, which {stage} does not "
-            f"read; the collected games' human is set with {fix}.",
+            f"note: {' '.join(given)} sets the {what}, which {stage} does not read; the collected games' "
+            f"{section} is set with {fix}.",
             file=sys.stderr,
         )
 
@@ -295,7 +327,7 @@ def _main(args: list[str]) -> None:
     overrides = expand_aliases([a for a in rest if a not in ("-m", "--multirun")])
     try:
         check_printing(stage, printing, multirun)
-        _note_unread_human(stage, overrides)
+        _note_unread_sections(stage, overrides)
         if any(a in ("-h", "--help") for a in overrides):
             show_stage_help(stage, [a for a in overrides if a not in ("-h", "--help")])
             return

@@ -113,3 +113,20 @@ def check_root(cfg: DictConfig) -> None:
             f"paths.root={root} is not usable: {found} is a file, not a folder. Set paths.root to a folder "
             "(it is made when missing); every output goes under it."
         )
+
+
+def check_interpolations(cfg: DictConfig, stage: str) -> None:
+    """Every ``${...}`` of the config must resolve: one that names no key (``collect.name=x-${collect.sed}``),
+    an unknown resolver or a loop was a traceback from the first stage that read the value."""
+    from omegaconf.errors import OmegaConfBaseException
+
+    try:
+        OmegaConf.to_container(cfg, resolve=True)
+    except OmegaConfBaseException as err:
+        key = getattr(err, "full_key", None) or "a value"
+        detail = " ".join(str(err).split("\n")[0].split())  # OmegaConf appends the key's path on new lines
+        raise ConfigError(
+            f"{key} cannot be resolved: {detail}. Fix the ${{...}} reference in the override or in the config "
+            f"file that sets it (`guidepipe {stage} --help` lists every key; a reference names a key by its "
+            "full dotted path, e.g. ${collect.seed})."
+        ) from None

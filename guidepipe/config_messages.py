@@ -32,8 +32,25 @@ def config_message(stage: str, err: Exception, overrides: list[str], conf: Path)
         )
     if "Ambiguous value for argument" in detail:  # Hydra's own message already names the three fixes
         return f"guidepipe {stage}: the configuration was refused before any work: {detail}"
+    groups = {p.name for p in conf.iterdir() if p.is_dir()}
+    added = [
+        o for o in overrides if o.startswith("+") and o.lstrip("+").split("=")[0].split("@")[0] in groups
+    ]
+    if added and "Multiple values for" in detail:  # Hydra's advice there is for a defaults list, not the CLI
+        plain = added[0].lstrip("+")
+        return (
+            f"guidepipe {stage}: the configuration was refused before any work: {added[0]} adds a config group "
+            f"that the defaults already choose from. Drop the +: `guidepipe {stage} {plain}`."
+        )
     unknown = re.search(r"Key '[^']+' not in '[^']+' full_key: (\S+)", detail)
     key = unknown.group(1).rstrip(".") if unknown else None  # a top-level key ends the sentence
+    if key in groups - _sections():  # conf/experiment/X.yaml without its package line
+        return (
+            f"guidepipe {stage}: the configuration was refused before any work: a file of conf/{key}/ set keys "
+            f"under `{key}`, which is no section of the configuration ({detail}). A file that sets keys of "
+            f"other sections, as an experiment does, needs `# @package _global_` as its first line (see "
+            f"conf/experiment/smoke.yaml)."
+        )
     near = _nearest_key(stage, key, overrides, conf) if key else None
     detail += f" (did you mean {near}?)" if near and near != key else ""
     return (
@@ -105,3 +122,12 @@ def _nearest_key(stage: str, key: str, overrides: list[str], conf: Path) -> str 
         return None
     known = [k for k in all_keys(OmegaConf.to_container(cfg, resolve=False)) if not k.startswith("hydra")]
     return nearest_key(key, known)
+
+
+def _sections() -> set[str]:
+    """The top-level keys of the typed configuration (``env``, ``train``, ...)."""
+    import dataclasses
+
+    from guidepipe.config import GuidepipeConfig
+
+    return {f.name for f in dataclasses.fields(GuidepipeConfig)}

@@ -325,7 +325,8 @@ def check_ranges(cfg: DictConfig) -> None:
     if not found:
         return
     stage = OmegaConf.select(cfg, "stage", default="STAGE")
-    which = "override" if len(found) == 1 else "overrides"
+    which = "value" if len(found) == 1 else "values"
     raise ConfigError(
-        "; ".join(found) + f". Fix the {which} (`guidepipe {stage} --help` lists every key with its default)."
+        "; ".join(found) + f". Fix the {which}, in the override or in the conf/ file that sets "
+        f"{'it' if len(found) == 1 else 'them'} (`guidepipe {stage} --help` lists every key with its default)."
     )

@@ -1,3 +1,4 @@
+import re
 import subprocess
 import sys
 
@@ -129,10 +130,90 @@ def test_hydras_printing_flags_out_of_their_combinations_exit_2(flags, words, tm
     assert not any(tmp_path.iterdir())
 
 
-def test_the_evaluation_human_given_to_collect_gets_a_note_naming_collect_human(tmp_path):
-    result = guidepipe("collect", "--cfg", "job", "human=noisy", f"paths.root={tmp_path}")
+def test_the_evaluation_human_and_env_given_to_collect_get_a_note_naming_theirs(tmp_path):
+    result = guidepipe("collect", "--cfg", "job", "human=noisy", "env.width=600", f"paths.root={tmp_path}")
     assert result.returncode == 0
     assert "which collect does not read" in result.stderr and "human@collect_human=noisy" in result.stderr
+    assert "the collected games' env is set with collect_env.width=600" in result.stderr
+
+
+@pytest.mark.parametrize(
+    ("override", "words"),
+    [
+        (
+            "collect.name=x-${collect.sed}",
+            "collect.name cannot be resolved: Interpolation key 'collect.sed' not found",
+        ),
+        ("collect.name=x-${oops:x}", "collect.name cannot be resolved: Unsupported interpolation type oops"),
+        ("collect.name=x-${collect.name}", "collect.name cannot be resolved: Recursive interpolation"),
+        ("experiment_name=${nope}", "experiment_name cannot be resolved"),
+    ],
+)
+def test_a_reference_to_nothing_is_refused_at_compose(override, words):
+    """It was a traceback from the range checks, or (experiment_name) from the tracker after the run
+    dir was made."""
+    from guidepipe.cli import compose
+    from guidepipe.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=re.escape(words)):
+        compose("collect", [override])
+    with pytest.raises(ConfigError, match="cannot be resolved"):  # --cfg job --resolve composes so too
+        compose("collect", [override], ranges=False)
+
+
+def test_compose_leaves_a_callers_hydra_context_as_it_was():
+    """A notebook inside its own initialize_config_dir lost it: compose cleared Hydra's global state."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+
+    from guidepipe.cli import compose, conf_dir
+
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        compose("train", ["model=bc"])
+        assert hydra_compose("config", overrides=["stage=train"]).model.name == "afbc"
+
+
+def test_guidepipe_conf_may_be_relative_and_must_hold_a_config(tmp_path, monkeypatch):
+    import shutil
+
+    from guidepipe.cli import compose, conf_dir
+    from guidepipe.errors import ConfigError
+
+    shutil.copytree(conf_dir(), tmp_path / "myconf")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("GUIDEPIPE_CONF", "myconf")
+    assert compose("collect", ["collect.games=3"]).collect.games == 3
+    monkeypatch.setenv("GUIDEPIPE_CONF", "nowhere")
+    with pytest.raises(
+        ConfigError, match="GUIDEPIPE_CONF=nowhere names .*nowhere, which holds no config.yaml"
+    ):
+        compose("collect", [])
+
+
+def test_config_group_mistakes_name_the_fix(tmp_path, monkeypatch):
+    """Hydra's own advice was for a defaults list ('override experiment: smoke'), or named no fix."""
+    import shutil
+
+    from guidepipe.cli import compose, conf_dir
+    from guidepipe.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="Drop the \\+: `guidepipe collect experiment=smoke`"):
+        compose("collect", ["+experiment=smoke"])
+    shutil.copytree(conf_dir(), tmp_path / "conf")
+    (tmp_path / "conf" / "experiment" / "mine.yaml").write_text("collect:\n  games: 3\n")  # no package line
+    monkeypatch.setenv("GUIDEPIPE_CONF", str(tmp_path / "conf"))
+    with pytest.raises(ConfigError, match="needs `# @package _global_` as its first line"):
+        compose("collect", ["experiment=mine"])
+
+
+def test_a_failed_run_in_a_given_run_dir_leaves_the_users_folders(tmp_path):
+    """Its two parents were removed when empty, as runs/<stage>/ and runs/ are, though the user made them."""
+    (tmp_path / "mine" / "a").mkdir(parents=True)
+    run_dir = tmp_path / "mine" / "a" / "run"
+    result = guidepipe("train", "collect.name=nothing", f"hydra.run.dir={run_dir}", f"paths.root={tmp_path}",
+                       "tracking=none")  # fmt: skip
+    assert result.returncode == 1 and "does not exist" in result.stderr
+    assert not run_dir.exists() and (tmp_path / "mine" / "a").is_dir()
 
 
 def test_unknown_stage_exits_2():

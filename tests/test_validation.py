@@ -242,7 +242,7 @@ def test_every_violation_is_listed_in_one_paragraph():
         compose("train", ["train.epochs=0", "train.lr=-1", "evaluate.suites=[]"])
     message = str(err.value)
     assert "train.epochs=0" in message and "train.lr=-1" in message and "evaluate.suites=[]" in message
-    assert "\n" not in message and "Fix the overrides" in message
+    assert "\n" not in message and "Fix the values, in the override or in the conf/ file" in message
 
 
 def test_good_edges_pass():
