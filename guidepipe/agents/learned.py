@@ -79,6 +79,12 @@ class LearnedAgent:
         from guidepipe.representations import check_compatible
 
         ckpt = load_checkpoint(path)
+        if "policy_opt" in ckpt:  # last.pt: the last epoch's raw weights, not the averaged best kept
+            raise GuidepipeError(
+                f"{path} is a resume file (train.resume=true continues it): its policy is the last epoch's, "
+                "not the one training kept. Play best.pt beside it, or the folder; a training stopped before "
+                "its end has none until it is resumed to its end."
+            )
         representation = _representation_of(ckpt, path, params)
         if expected is not None:
             _refuse_mismatch(path, ckpt["representation"], expected, check_compatible)

@@ -8,6 +8,7 @@ target network, RNG states, early-stopping state, history). See guidepipe.algos.
 from __future__ import annotations
 
 import os
+import pickle
 from pathlib import Path
 
 import torch
@@ -40,15 +41,24 @@ def atomic_save(obj: dict, path: Path) -> None:
 def load_checkpoint(path: str | Path, device: str | torch.device = "cpu") -> dict:
     """Read a guidepipe checkpoint; a missing, truncated or foreign file gives a GuidepipeError."""
     path = Path(path)
+    if path.is_dir() and (path / "best.pt").is_file():  # a checkpoint folder, as the CLI takes it
+        path = path / "best.pt"
     if not path.is_file():
-        raise GuidepipeError(f"checkpoint {path} does not exist; train one with `guidepipe train`.")
+        what = "is a folder without a best.pt" if path.is_dir() else "does not exist"
+        raise GuidepipeError(f"checkpoint {path} {what}; train one with `guidepipe train`.")
     try:
-        ckpt = torch.load(path, map_location=device, weights_only=False)
-    except Exception as err:  # torch raises several types for truncated or foreign files
+        # weights_only: tensors, numbers, strings and containers only; a pickle that would run code
+        # (a .pt from elsewhere) is refused before anything in it is executed
+        ckpt = torch.load(path, map_location=device, weights_only=True)
+    except pickle.UnpicklingError as err:
+        if "Unsupported global" not in str(err):  # no forbidden object named: a damaged file
+            raise _unreadable(path, err) from err
         raise GuidepipeError(
-            f"checkpoint {path} cannot be read ({type(err).__name__}: {err}); it is corrupted or "
-            "truncated. Delete it and train again with `guidepipe train`."
+            f"{path} is not a guidepipe checkpoint: it holds objects other than weights and settings, which "
+            "are not loaded (loading them could run code from the file)."
         ) from err
+    except Exception as err:  # torch raises several types for truncated or foreign files
+        raise _unreadable(path, err) from err
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
         raise GuidepipeError(f"{path} is not a guidepipe checkpoint (no '{FORMAT}' format marker).")
     if ckpt.get("version") != VERSION:
@@ -58,3 +68,11 @@ def load_checkpoint(path: str | Path, device: str | torch.device = "cpu") -> dic
             ckpt.get("version"),
         )
     return ckpt
+
+
+def _unreadable(path: Path, err: Exception) -> GuidepipeError:
+    detail = str(err).split("\n")[0][:200]  # torch's zip errors run on for a paragraph
+    return GuidepipeError(
+        f"checkpoint {path} cannot be read ({type(err).__name__}: {detail}); it is corrupted or truncated. "
+        "Delete it and train again with `guidepipe train` (train.force=true)."
+    )

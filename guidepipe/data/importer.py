@@ -70,7 +70,6 @@ MAP_RE = re.compile(r"map_data_(\d+)\.csv$", re.IGNORECASE)
 # inside a game is still refused, as a frame's row with empty cells
 TRAILING_EMPTY_ROWS = re.compile(r"(\n[ \t,]*)+\Z")
 NAMED_LIKE = re.compile(r"(game|map)_data.*\.csv$", re.IGNORECASE)  # game_data_01_session2.csv, Copy of ...
-EPISODE_MAX = np.iinfo(np.int32).max  # a game's number is its episode id (schema: int32)
 OFF_MAP_LEASHES = 1.2  # how far off the map (in leash lengths) a recorded player may be
 FIT_SLACK = 0.5  # units a recorded human may seem inside an obstacle or the goal (check_map_fit)
 CSV_FIX = "Re-export it as comma-separated UTF-8 text with the header of the recorded format, or remove it."
@@ -198,9 +197,11 @@ def _numbered(directory: Path, pattern: re.Pattern, kind: str) -> dict[int, Path
                 f"{path} {what}; every {kind}_NN.csv must be a CSV file. Rename or remove it."
             )
         n = int(m.group(1))
-        if n > EPISODE_MAX:  # stored as an int32 episode id: a larger number would wrap onto another game's
+        if (
+            n > schema.EPISODE_MAX
+        ):  # stored as an int32 episode id: a larger number would wrap onto another game's
             raise GuidepipeError(
-                f"{path} has game number {n}, above {EPISODE_MAX}, the largest episode id the datasets hold "
+                f"{path} has game number {n}, above {schema.EPISODE_MAX}, the largest episode id the datasets hold "
                 f"(32-bit). Renumber it and its map_data file to a number no other game of {directory} has."
             )
         if n in found:

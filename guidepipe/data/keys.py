@@ -74,6 +74,18 @@ def digest(obj: Any, n: int = 12) -> str:
     return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:n]
 
 
+def source_tags(sources) -> dict[str, str]:
+    """The ``dataset``, ``repr`` and ``collect`` tags of runs that played or report learned agents: those
+    of the checkpoints that played (results.json's ``learned_agents``), not of the config, which a named
+    checkpoint (``+agent.checkpoints.NAME=``) need not match; several are joined with commas."""
+    tags = {}
+    for key in ("dataset", "repr", "collect"):
+        found = sorted({str(source.get(key, "")) for source in sources} - {"", "?"})
+        if found:
+            tags[key] = ",".join(found)
+    return tags
+
+
 def dataset_tags(cfg: DictConfig) -> dict[str, str]:
     """The config's processed dataset as runs are tagged with it: its folder name and the hash of its
     config sections (meta.json's ``config_hash``, which train runs read)."""

@@ -115,6 +115,13 @@ def _check_split(table: pd.DataFrame, path: str) -> None:
             f"{path}: split '{table['split'].iloc[bad[0]]}' at row {bad[0]} is not train or val. The file is "
             "corrupted; delete the dataset folder and run preprocess again."
         )
+    mixed = table.groupby("episode")["split"].nunique()
+    if (mixed > 1).any():  # validation accuracy on rows of games trained on would flatter the model
+        raise GuidepipeError(
+            f"{path}: episode {int(mixed.index[mixed.to_numpy() > 1][0])} has rows in both splits; splits are by "
+            "episode. The file is corrupted or another tool wrote it; delete the dataset folder and run "
+            "preprocess again."
+        )
 
 
 def _check_indices(table: pd.DataFrame, path: str) -> None:
@@ -122,6 +129,18 @@ def _check_indices(table: pd.DataFrame, path: str) -> None:
     crashed training with an IndexError traceback after its run dir was made."""
     schema.check_range(table, "action", 0, 4, path)
     schema.check_range(table, "next_index", -1, len(table) - 1, path)
+    nxt = table["next_index"].to_numpy()
+    rows = np.flatnonzero(nxt >= 0)
+    episode, t = table["episode"].to_numpy(), table["t"].to_numpy()
+    bad = rows[(episode[nxt[rows]] != episode[rows]) | (t[nxt[rows]] <= t[rows])]
+    if bad.size:  # the critic's target would bootstrap from another game's row, or an earlier one
+        row = int(bad[0])
+        raise GuidepipeError(
+            f"{path}: next_index of row {row} (episode {int(episode[row])}, t={int(t[row])}) is row {int(nxt[row])} "
+            f"(episode {int(episode[nxt[row]])}, t={int(t[nxt[row]])}), not a later row of the same episode "
+            f"({bad.size} row(s) in all). The file is corrupted or another tool wrote it; delete the dataset "
+            "folder and run preprocess again."
+        )
 
 
 def _open_obs(path: Path) -> np.ndarray:

@@ -15,6 +15,12 @@ import pandas as pd
 from guidepipe.errors import GuidepipeError
 
 SCHEMA_VERSION = 1
+EPISODE_MAX = np.iinfo(np.int32).max  # episode ids and steps are stored as int32
+# Raw and processed files are made by guidepipe, but another tool may write them too (a recorder).
+REMAKE = (
+    "The file is corrupted or another tool wrote it: delete the dataset folder and make the dataset again, "
+    'or fix the tool that wrote it (README, "Data files", lists the columns and dtypes).'
+)
 
 FRAME_COLUMNS: dict[str, str] = {
     "episode": "int32",
@@ -96,20 +102,19 @@ def check_frame(df: pd.DataFrame, columns: dict[str, str], path: str) -> None:
         if col not in df.columns:
             raise GuidepipeError(
                 f"{path} has no column '{col}' (columns: {', '.join(map(str, df.columns))}); the file was not "
-                "written by this version of guidepipe. Delete the dataset folder and make it again."
+                f"written by this version of guidepipe. {REMAKE}"
             )
         _check_no_missing(df, col, dtype, path)
         if _kind(df[col].dtype) != np.dtype(dtype).kind:
             raise GuidepipeError(
-                f"{path}: column '{col}' has dtype {df[col].dtype}, expected {dtype}; the file was not written "
-                "by guidepipe or is corrupted. Delete the dataset folder and make it again."
+                f"{path}: column '{col}' has dtype {df[col].dtype}, expected {dtype} (or one of its kind). {REMAKE}"
             )
         if np.dtype(dtype).kind == "f":
             bad = np.flatnonzero(~np.isfinite(df[col].to_numpy()))
             if bad.size:
                 raise GuidepipeError(
                     f"{path}: column '{col}' is NaN or infinite in {bad.size} row(s), first at row {bad[0]}. "
-                    "The file is corrupted; delete the dataset folder and make it again."
+                    f"{REMAKE}"
                 )
 
 
@@ -129,8 +134,7 @@ def _check_no_missing(df: pd.DataFrame, col: str, dtype: str, path: str) -> None
     bad = np.flatnonzero(df[col].isna().to_numpy())
     if bad.size:
         raise GuidepipeError(
-            f"{path}: column '{col}' is missing (null) in {bad.size} row(s), first at row {bad[0]}. "
-            "The file is corrupted; delete the dataset folder and make it again."
+            f"{path}: column '{col}' is missing (null) in {bad.size} row(s), first at row {bad[0]}. {REMAKE}"
         )
 
 
@@ -140,12 +144,15 @@ def check_range(df: pd.DataFrame, col: str, lo: int, hi: int, path: str) -> None
     if bad.size:
         raise GuidepipeError(
             f"{path}: column '{col}' has value {values[bad[0]]} at row {bad[0]}, outside {lo}..{hi} "
-            f"({bad.size} row(s) in all). The file is corrupted; delete the dataset folder and make it again."
+            f"({bad.size} row(s) in all). {REMAKE}"
         )
 
 
 def check_frames(frames: pd.DataFrame, path: str) -> None:
     check_frame(frames, FRAME_COLUMNS, path)
+    # another writer's int64 ids above int32 would wrap onto another game's when stored
+    check_range(frames, "episode", 0, EPISODE_MAX, path)
+    check_range(frames, "t", 0, EPISODE_MAX, path)
     check_range(frames, "robot_action", 0, 4, path)
     check_range(frames, "human_action", 0, 4, path)
     check_range(frames, "skill", -1, 127, path)
@@ -155,19 +162,45 @@ def check_frames(frames: pd.DataFrame, path: str) -> None:
         raise GuidepipeError(
             f"{path}: episode {int(frames['episode'].iat[row])} has step t={int(frames['t'].iat[row])} twice "
             f"(row {row}; {int(twice.sum())} row(s) in all): two games were written under one episode id. "
-            "The file is corrupted; delete the dataset folder and make it again."
+            f"{REMAKE}"
         )
+    _check_ends(frames, path)
+
+
+def _check_ends(frames: pd.DataFrame, path: str) -> None:
+    """A game ends on its last frame: a terminal or truncated frame before it would be a game that
+    went on after its end (its transitions would bootstrap across the end)."""
+    last_t = frames.groupby("episode")["t"].transform("max").to_numpy()
+    for flag in ("terminal", "truncated"):
+        early = np.flatnonzero(frames[flag].to_numpy() & (frames["t"].to_numpy() != last_t))
+        if early.size:
+            row = int(early[0])
+            raise GuidepipeError(
+                f"{path}: episode {int(frames['episode'].iat[row])} is {flag} at t={int(frames['t'].iat[row])} "
+                f"(row {row}) but goes on to t={int(last_t[row])}; a game's end is its last frame. {REMAKE}"
+            )
 
 
 def check_maps(maps: pd.DataFrame, frames: pd.DataFrame, path: str) -> None:
     k = n_obstacle_slots(maps)
     check_frame(maps, map_columns(k), path)
     check_range(maps, "n_obstacles", 0, k, path)
+    sizes = (
+        maps[[c for c in obstacle_columns(k) if c.endswith(("_w", "_h"))]].to_numpy().reshape(len(maps), k, 2)
+    )
+    real = np.arange(k)[None, :] < maps["n_obstacles"].to_numpy()[:, None]
+    bad = np.argwhere(real & (sizes <= 0).any(axis=2))
+    if bad.size:
+        i, j = (int(v) for v in bad[0])
+        raise GuidepipeError(
+            f"{path}: obstacle {j} of episode {int(maps['episode'].iat[i])} (row {i}) has size "
+            f"{sizes[i, j, 0]:g} x {sizes[i, j, 1]:g}; an obstacle's width and height are above 0. {REMAKE}"
+        )
     twice = maps["episode"].duplicated().to_numpy()
     if twice.any():
         raise GuidepipeError(
             f"{path} has more than one map for episode {int(maps['episode'].to_numpy()[twice][0])}; "
-            "an episode has one map. The file is corrupted; delete the dataset folder and make it again."
+            f"an episode has one map. {REMAKE}"
         )
     missing = np.setdiff1d(np.unique(frames["episode"].to_numpy()), maps["episode"].to_numpy())
     if missing.size:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, replace
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -175,8 +176,11 @@ def existing(cfg: DictConfig, target, fp: dict) -> dict | None:
         return manifest
     old = manifest.get("config", {})
     if older_simulator(old, fp["config"]):  # derived data, made again (as train does with old checkpoints)
+        kept = _set_aside(target, f"simulator-{old.get('simulator', 1)}")
         print(
-            f"note: {target} was played by an older simulator (version {old.get('simulator', 1)}); collecting it again."
+            f"note: {target} was played by an older simulator (version {old.get('simulator', 1)}); collecting it "
+            f"again. The old data is kept at {kept} (another tool may have written it; delete it when it is "
+            "not needed)."
         )
         return None
     change = keys.describe_changes(old, fp["config"]) or "the input files changed"
@@ -185,6 +189,16 @@ def existing(cfg: DictConfig, target, fp: dict) -> dict | None:
         f"overwritten: run with collect.name={cfg.collect.name}-{_suffix(fp)} to keep both, or delete "
         f"{target} to replace it."
     )
+
+
+def _set_aside(target: Path, label: str) -> Path:
+    """Rename ``target`` to the first free ``<name>.<label>[-N]`` beside it (a name collect.name takes)."""
+    for n in range(1, 1000):
+        kept = target.with_name(f"{target.name}.{label}" + (f"-{n}" if n > 1 else ""))
+        if not kept.exists():
+            target.rename(kept)
+            return kept
+    raise GuidepipeError(f"{target}: no free name to keep the old data under; delete {target}.* copies.")
 
 
 def _suffix(fp: dict) -> str:
@@ -235,7 +249,7 @@ def run(cfg: DictConfig, tracker: Tracker) -> dict:
     found = existing(cfg, target, fp)
     if found is not None:
         console.print(f"collect: {target} is up to date (config hash {fp['config_hash']}); nothing to do.")
-        return {"path": str(target), "reused": True, "counts": found["counts"]}
+        return {"path": str(target), "reused": True, "counts": found.get("counts", {})}
     start = time.perf_counter()
     tags = {
         "stage": "collect",

@@ -16,7 +16,7 @@ from rich.console import Console
 
 from guidepipe.config import env_params, no_map_error
 from guidepipe.data.atomic import atomic_dir
-from guidepipe.data.keys import dataset_tags, digest, resolved_human
+from guidepipe.data.keys import dataset_tags, digest, resolved_human, source_tags
 from guidepipe.env.human import COLLISION_CAUSES
 from guidepipe.env.maps import NoSolvableMapError
 from guidepipe.env.params import SIMULATOR_VERSION
@@ -58,10 +58,10 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
     cache = _cache_dir(cfg, agents)
     tags = {"stage": "evaluate", "env": cfg.env.name, "human": cfg.human.name}
     learned = [name for name in agents if name not in ("baseline", "oracle")]
-    if learned:
-        tags |= {"repr": cfg.repr.name, "collect": cfg.collect.name} | dataset_tags(
-            cfg
-        )  # whose checkpoints played
+    tags |= source_tags(_learned_sources(agents).values())  # whose checkpoints played
+    config_data = dataset_tags(cfg)
+    if tags.get("dataset") == config_data["dataset"]:  # the config's own data: its hash too
+        tags |= config_data
     with tracker.run("evaluate", tags=tags):
         # the whole config (agent.temperature, env, human...), so two evaluations differ in the UI by
         # what differed; the short names first, as the table's columns

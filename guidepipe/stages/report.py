@@ -15,6 +15,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from guidepipe.data.atomic import atomic_dir
+from guidepipe.data.keys import source_tags
 from guidepipe.report import tables
 from guidepipe.report.html import to_html
 from guidepipe.report.results_file import find_results
@@ -88,11 +89,7 @@ def run(cfg: DictConfig, tracker) -> dict:
         _write_report(cfg, tmp, results, results_path, plots)
     # which evaluation it reports, so the UI can match the two runs
     tags = {"stage": "report", "results": str(results_path), "env": results.get("env", "")}
-    sources = (results.get("learned_agents") or {}).values()
-    for key in ("dataset", "repr", "collect"):  # the data its learned agents were trained on
-        found = sorted({str(source.get(key, "")) for source in sources} - {"", "?"})
-        if found:
-            tags[key] = ",".join(found)
+    tags |= source_tags((results.get("learned_agents") or {}).values())  # the data its agents learned from
     with tracker.run("report", tags=tags):
         tracker.log_params({"results": str(results_path), "games": results.get("games", "")})
         tracker.log_config(OmegaConf.to_container(cfg, resolve=True))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -192,6 +194,39 @@ def test_corrupted_checkpoint_is_a_clear_error(tmp_path):
         load_checkpoint(bad)
     with pytest.raises(GuidepipeError, match="does not exist"):
         load_checkpoint(tmp_path / "missing.pt")
+
+
+class _RunsCode:
+    def __reduce__(self):  # what a hostile .pt does when unpickled
+        return (Path.touch, (Path(self.marker),))
+
+
+def test_a_checkpoint_that_would_run_code_is_refused_unrun(tmp_path):
+    """torch.load(weights_only=False) unpickled anything: a .pt from elsewhere ran its code on load."""
+    payload = _RunsCode()
+    payload.marker = str(tmp_path / "ran")
+    torch.save({"format": "guidepipe-checkpoint", "x": payload}, tmp_path / "hostile.pt")
+    with pytest.raises(
+        GuidepipeError, match="not a guidepipe checkpoint: it holds objects other than weights"
+    ):
+        load_checkpoint(tmp_path / "hostile.pt")
+    assert not (tmp_path / "ran").exists()
+
+
+def test_a_checkpoint_folder_reads_its_best_pt(tmp_path):
+    """The CLI took a folder; from Python it was 'does not exist'."""
+    data, _ = mixed_quality_data(n=120)
+    result = Trainer(data, *configs(filter="none", epochs=1), gamma=0.99).fit(tmp_path / "ck")
+    assert load_checkpoint(tmp_path / "ck")["epoch"] == load_checkpoint(result.best_path)["epoch"]
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(GuidepipeError, match="is a folder without a best.pt"):
+        load_checkpoint(tmp_path / "empty")
+    from guidepipe.agents.learned import LearnedAgent
+    from guidepipe.env.params import EnvParams
+
+    # last.pt's policy is the last epoch's raw weights, not the averaged best: it played unnoticed
+    with pytest.raises(GuidepipeError, match="is a resume file .* Play best.pt beside it"):
+        LearnedAgent.from_checkpoint(result.last_path, EnvParams())
 
 
 def test_divergence_is_a_clear_error(tmp_path):

@@ -96,8 +96,13 @@ def test_scripted_data_of_an_older_simulator_is_collected_again(compose_cfg, tmp
     monkeypatch.setattr(collect, "SIMULATOR_VERSION", collect.SIMULATOR_VERSION + 1)  # the rules changed
     with pytest.raises(GuidepipeError, match=r"older simulator .*run `guidepipe collect"):
         preprocess.run(compose_cfg(*SMALL, stage="preprocess"), NullTracker())
+    old_frames = (tmp_path / "data/raw/scripted/frames.parquet").read_bytes()
     again = collect.run(compose_cfg(*SMALL), NullTracker())
-    assert not again["reused"] and "older simulator" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert not again["reused"] and "older simulator" in out
+    # kept, not deleted: following preprocess's advice replaced data another tool may have written
+    kept = tmp_path / f"data/raw/scripted.simulator-{collect.SIMULATOR_VERSION - 1}"
+    assert f"kept at {kept}" in out and (kept / "frames.parquet").read_bytes() == old_frames
     manifest = read_raw(tmp_path / "data/raw/scripted").manifest
     assert manifest["config"]["simulator"] == collect.SIMULATOR_VERSION
     assert collect.run(compose_cfg(*SMALL), NullTracker())["reused"]  # and then reused

@@ -96,6 +96,23 @@ def test_values_the_trainer_indexes_with_are_checked(tmp_path, table, column, va
         read_processed(tmp_path / "p")
 
 
+@pytest.mark.parametrize(
+    ("change", "named"),
+    [
+        (lambda t: t.assign(next_index=t.next_index.mask(t.index == 1, 0)), "next_index of row 1 (episode 0, t=1) is row 0"),
+        (lambda t: t.assign(next_index=t.next_index.mask(t.index == 0, 3)), "is row 3 (episode 1,"),
+        (lambda t: t.assign(split=["train"] * (len(t) - 1) + ["val"]), "has rows in both splits"),
+    ],
+)  # fmt: skip
+def test_links_the_trainer_follows_are_checked(tmp_path, table, change, named):
+    """A next_index pointing back, or into another game, and an episode in both splits trained without
+    a word: the critic bootstrapped from the wrong row, validation scored rows it had trained on."""
+    write_processed(tmp_path / "p", chunks(len(table))[0], (3,), "float32", table, {})
+    change(table).to_parquet(tmp_path / "p" / "transitions.parquet", index=False)
+    with pytest.raises(GuidepipeError, match=re.escape(named)):
+        read_processed(tmp_path / "p")
+
+
 def _command_in(message: str) -> list[str]:
     return shlex.split(re.search(r"`guidepipe preprocess ([^`]*)`", message).group(1))
 

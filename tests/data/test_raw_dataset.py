@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pandas as pd
@@ -121,3 +122,24 @@ def test_empty_and_missing(tmp_path, make_frames, make_maps):
     (tmp_path / "half").mkdir()
     with pytest.raises(GuidepipeError, match="manifest.json is missing"):
         read_raw(tmp_path / "half")
+
+
+@pytest.mark.parametrize(
+    ("change", "named"),
+    [
+        (lambda f, m: (f.astype({"episode": "int64"}).assign(episode=lambda d: d.episode * 2**32), m),
+         "column 'episode' has value 4294967296 at row 3"),
+        (lambda f, m: (f.assign(terminal=f.t == 0), m), "episode 0 is terminal at t=0 (row 0) but goes on to t=2"),
+        (lambda f, m: (f, m.assign(obs_0_w=-50.0)), "obstacle 0 of episode 0 (row 0) has size -50 x"),
+    ],
+)  # fmt: skip
+def test_values_no_game_can_hold_are_refused(written, make_maps, change, named):
+    """Another tool's files with these passed: ids past int32 merged two games when stored, a game went
+    on after its end, an obstacle had a negative width."""
+    target, frames = written
+    frames, maps = change(frames, make_maps(2))
+    frames.to_parquet(target / "frames.parquet", index=False)
+    maps.to_parquet(target / "maps.parquet", index=False)
+    with pytest.raises(GuidepipeError, match=re.escape(named)) as caught:
+        read_raw(target)
+    assert "another tool wrote it" in str(caught.value)
