@@ -134,6 +134,12 @@ def read_raw(directory: str | Path, missing_hint: str = "") -> RawDataset:
     maps = read_parquet(directory / "maps.parquet")
     schema.check_frames(frames, str(directory / "frames.parquet"))
     schema.check_maps(maps, frames, str(directory / "maps.parquet"))
+    if "content_hash" not in manifest:
+        raise GuidepipeError(
+            f"{directory}/manifest.json has no content_hash (the sha256 of the parquet files, which says they "
+            "are the files it describes). A tool that writes raw datasets should write them with "
+            'guidepipe.data.raw.write_raw, which adds it (README, "Data files").'
+        )
     if content_hash(directory) != manifest.get("content_hash"):
         raise GuidepipeError(
             f"{directory}: the parquet files do not match the content hash in manifest.json; they were changed "

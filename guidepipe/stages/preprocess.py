@@ -49,6 +49,13 @@ def load_raw(cfg: DictConfig) -> RawDataset:
                 f"`{make}` first: it collects the same games again with this one."
             )
         change = keys.describe_changes(made, config)
+        if not change:  # the config written is this one: its hash is what is wrong (another tool wrote it)
+            raise GuidepipeError(
+                f"{raw.path}/manifest.json: its config is this one, but its config_hash "
+                f"({raw.manifest.get('config_hash')}) is not that config's ({keys.digest(config)}). A tool that "
+                "writes raw datasets should write them with guidepipe.data.raw.write_raw and the hash of "
+                'guidepipe.stages.collect.fingerprint (README, "Data files").'
+            )
         renamed = keys.command("collect", cfg, raw_sections(cfg), without=("collect.name",))
         raise GuidepipeError(
             f"{raw.path} was collected with a different config than this one ({change}). Use the config it "

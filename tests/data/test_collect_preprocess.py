@@ -294,3 +294,19 @@ def test_maps_with_more_obstacles_than_slots_are_named_before_features_are_writt
     assert f"repr.max_obstacles={int(raw.maps['n_obstacles'].max())}" in message
     target = keys.processed_dir(cfg)
     assert not target.exists() and not list(target.parent.glob(f".{target.name}*"))  # nor a temporary one
+
+
+def test_a_raw_manifest_with_a_wrong_or_missing_hash_names_what_to_fix(compose_cfg, tmp_path):
+    """Another tool's manifest with the right config but not its hash was refused for a "different
+    config ()"; one without a content_hash as changed "after writing"."""
+    import json
+
+    collect.run(compose_cfg(*SMALL), NullTracker())
+    path = tmp_path / "data/raw/scripted/manifest.json"
+    manifest = json.loads(path.read_text())
+    path.write_text(json.dumps({**manifest, "config_hash": "abc"}))
+    with pytest.raises(GuidepipeError, match=r"its config is this one, but its config_hash \(abc\)"):
+        preprocess.run(compose_cfg(*SMALL, stage="preprocess"), NullTracker())
+    path.write_text(json.dumps({k: v for k, v in manifest.items() if k != "content_hash"}))
+    with pytest.raises(GuidepipeError, match="manifest.json has no content_hash .*write_raw"):
+        read_raw(tmp_path / "data/raw/scripted")
