@@ -32,7 +32,7 @@ def config_message(stage: str, err: Exception, overrides: list[str], conf: Path)
         )
     if "Ambiguous value for argument" in detail:  # Hydra's own message already names the three fixes
         return f"guidepipe {stage}: the configuration was refused before any work: {detail}"
-    groups = {p.name for p in conf.iterdir() if p.is_dir()}
+    groups = _groups(conf)
     added = [
         o for o in overrides if o.startswith("+") and o.lstrip("+").split("=")[0].split("@")[0] in groups
     ]
@@ -114,7 +114,7 @@ def _nearest_key(stage: str, key: str, overrides: list[str], conf: Path) -> str 
 
     from guidepipe.config_checks import all_keys, nearest_key
 
-    groups = {p.name for p in conf.iterdir() if p.is_dir()}  # `epoch=3` is no group choice
+    groups = _groups(conf)  # `epoch=3` is no group choice
     choices = [o for o in overrides if "=" in o and o.split("=", 1)[0].split("@")[0] in groups]
     try:
         cfg = hydra_compose("config", overrides=[f"stage={stage}", *choices])
@@ -131,3 +131,8 @@ def _sections() -> set[str]:
     from guidepipe.config import GuidepipeConfig
 
     return {f.name for f in dataclasses.fields(GuidepipeConfig)}
+
+
+def _groups(conf: Path) -> set[str]:
+    """The config groups of ``conf`` (its folders: env, human, experiment, ...)."""
+    return {p.name for p in conf.iterdir() if p.is_dir()}

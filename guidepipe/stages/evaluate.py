@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
-import shutil
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from functools import partial
@@ -16,11 +14,10 @@ from rich.console import Console
 
 from guidepipe.config import env_params, no_map_error
 from guidepipe.data.atomic import atomic_dir
-from guidepipe.data.keys import dataset_tags, digest, resolved_human, source_tags
+from guidepipe.data.keys import dataset_tags, source_tags
 from guidepipe.env.human import COLLISION_CAUSES
 from guidepipe.env.maps import NoSolvableMapError
-from guidepipe.env.params import SIMULATOR_VERSION
-from guidepipe.evaluation.agents import build_agents, checkpoint_for
+from guidepipe.evaluation.agents import build_agents
 from guidepipe.evaluation.metrics import (
     PAIRED_COLUMNS,
     ROW_KEYS,
@@ -38,10 +35,10 @@ from guidepipe.evaluation.seeds import (
     split_seed,
     summary_rows,
     train_seeds,
-    with_train_seed,
 )
 from guidepipe.files import atomic_write_text, run_dir
 from guidepipe.progress import plays_progress, step_progress
+from guidepipe.stages.evaluate_cache import cache_dir, cached_rows, copy_results, store
 from guidepipe.stages.variants import PLAN_SUFFIX, split_name
 
 PAIRED_KEYS = tuple(key for keys in PAIRED_COLUMNS.values() for key in keys)  # each with its interval
@@ -55,7 +52,7 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
     params = env_params(cfg.env, cfg.human)
     agents = build_agents(cfg, params)
     out = out_dir or run_dir(cfg, "evaluate")
-    cache = _cache_dir(cfg, agents)
+    cache = cache_dir(cfg, agents)
     tags = {"stage": "evaluate", "env": cfg.env.name, "human": cfg.human.name}
     learned = [name for name in agents if name not in ("baseline", "oracle")]
     tags |= source_tags(_learned_sources(agents).values())  # whose checkpoints played
@@ -75,15 +72,15 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
             }
         )
         tracker.log_config(OmegaConf.to_container(cfg, resolve=True))
-        cached = _cached_rows(cache) if cfg.evaluate.reuse else None
+        cached = cached_rows(cache) if cfg.evaluate.reuse else None
         if cached is not None:
-            _copy_results(cache, out)
+            copy_results(cache, out)
             print(
                 f"evaluate: reusing {cache} (same agents, checkpoints, env and suites; evaluate.reuse=false replays)"
             )
         else:
             _play_suites(cfg, params, agents, out)
-            _store(out, cache)
+            store(out, cache)
         # the same rows whether played or reused
         results = json.loads((out / "results.json").read_text())
         rows, summary = results["rows"], results.get("seed_summary", [])
@@ -295,91 +292,6 @@ def _vs(row: dict, other: str) -> str:
 
 # 2: collision causes (collision_random_step_rate, ...); 3: AFBC paired with BC; 4: games.parquet;
 # 5: a loop needs the robot itself to cycle (a robot pinned to an obstacle is a stall), stall_rate
-RESULTS_VERSION = 6  # 6: one header whoever played, results.json names its GIFs
-
-
-def _cache_dir(cfg: DictConfig, agents: dict) -> Path:
-    """Results are addressed by what they depend on: env, human, suites, agent settings and the
-    bytes of every learned agent's checkpoint (so a retrained agent is played again)."""
-    sections = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("env", "human")}
-    sections["human"] = resolved_human(sections["human"], cfg.env.step_size)
-    # reuse and workers change how results are got, not what they are
-    sections["evaluate"] = {
-        k: v for k, v in OmegaConf.to_container(cfg.evaluate).items() if k not in ("reuse", "workers")
-    }
-    if not sections["evaluate"].get("train_seeds"):
-        sections["evaluate"].pop("train_seeds", None)  # results from before the key existed stay valid
-    sections["agent"] = {
-        "names": list(agents),
-        "greedy": cfg.agent.greedy,
-        "temperature": cfg.agent.temperature,
-        "loop_breaking": cfg.agent.loop_breaking,
-    }
-    if any(split_name(split_seed(name)[0])[1] for name in agents):
-        # results 2: rows with lookahead carry diff_vs_plain; 3: and lookahead_searched/replaced_rate
-        sections["agent"]["plan"] = OmegaConf.to_container(cfg.agent.plan) | {"results": 3}
-    sections["results_version"] = RESULTS_VERSION  # results made before a new column are played again
-    sections["simulator"] = SIMULATOR_VERSION  # games played by older rules are played again
-    if sections["evaluate"].get("train_seeds"):
-        # 2: interval floors as if the seeds' games were independent; 3: every column has its mean
-        sections["seed_stats"] = 3
-    sections["checkpoints"] = {}
-    for name in agents:
-        base, seed = split_seed(name)
-        seeded = cfg if seed is None else with_train_seed(cfg, seed)
-        path = checkpoint_for(seeded, base) if name not in ("baseline", "oracle") else None
-        if path is not None and path.exists():
-            sections["checkpoints"][name] = hashlib.sha256(path.read_bytes()).hexdigest()
-    return Path(cfg.paths.root) / cfg.paths.outputs / "evaluate" / "cache" / digest(sections)
-
-
-def _cached_rows(cache: Path) -> list[dict] | None:
-    """The rows of a cache entry; None if there is none, or it is unreadable or lacks one of its files
-    (then it is replayed and rewritten: the cache holds derived results only)."""
-    path = cache / "results.json"
-    if not path.exists():
-        return None
-    try:
-        results = json.loads(path.read_text())
-        rows = results["rows"]
-        rows[0]["success_rate"]
-        files = [
-            "results.csv",
-            "games.parquet",
-            *(["seed_summary.csv"] if results.get("seed_summary") else []),
-        ]
-        files += [f"gifs/{name}" for name in results["gifs"]]
-    except (ValueError, KeyError, IndexError, TypeError) as err:
-        print(f"note: cached results {path} are unreadable ({type(err).__name__}); playing the games again.")
-        return None
-    missing = [name for name in files if not (cache / name).is_file()]
-    if missing:
-        print(f"note: cached results {cache} lack {', '.join(missing[:3])}; playing the games again.")
-        return None
-    return rows
-
-
-def _copy_results(cache: Path, out: Path) -> None:
-    """A cache entry into the run dir, results.json last (a run dir with results.json has everything)."""
-    shutil.copytree(
-        cache,
-        out,
-        dirs_exist_ok=True,
-        ignore=lambda folder, names: ["results.json"] if folder == str(cache) else [],
-    )
-    shutil.copy2(cache / "results.json", out / "results.json")
-
-
-def _store(out: Path, cache: Path) -> None:
-    """Copy this run's results into the cache atomically (a cache entry that exists is complete)."""
-    with atomic_dir(cache) as tmp:
-        for name in ("results.csv", "results.json", "games.parquet", "seed_summary.csv"):
-            if (out / name).exists():  # seed_summary.csv: with evaluate.train_seeds only
-                shutil.copy2(out / name, tmp / name)
-        if (out / "gifs").exists():
-            shutil.copytree(out / "gifs", tmp / "gifs")
-
-
 def _learned_sources(agents: dict) -> dict:
     """Checkpoint and training dataset of every learned agent, so results say what was evaluated."""
     return {name: agent.source for name, agent in agents.items() if getattr(agent, "source", None)}

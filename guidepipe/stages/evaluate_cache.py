@@ -1,0 +1,103 @@
+"""evaluate's results cache: results are addressed by what they depend on (env, human, suites, agent
+settings, the bytes of every learned agent's checkpoint), stored whole, and reused only when every
+file of an entry is there."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from guidepipe.data.atomic import atomic_dir
+from guidepipe.data.keys import digest, resolved_human
+from guidepipe.env.params import SIMULATOR_VERSION
+from guidepipe.evaluation.agents import checkpoint_for
+from guidepipe.evaluation.seeds import split_seed, with_train_seed
+from guidepipe.stages.variants import split_name
+
+RESULTS_VERSION = 6  # 6: one header whoever played, results.json names its GIFs
+
+
+def cache_dir(cfg: DictConfig, agents: dict) -> Path:
+    """Results are addressed by what they depend on: env, human, suites, agent settings and the
+    bytes of every learned agent's checkpoint (so a retrained agent is played again)."""
+    sections = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("env", "human")}
+    sections["human"] = resolved_human(sections["human"], cfg.env.step_size)
+    # reuse and workers change how results are got, not what they are
+    sections["evaluate"] = {
+        k: v for k, v in OmegaConf.to_container(cfg.evaluate).items() if k not in ("reuse", "workers")
+    }
+    if not sections["evaluate"].get("train_seeds"):
+        sections["evaluate"].pop("train_seeds", None)  # results from before the key existed stay valid
+    sections["agent"] = {
+        "names": list(agents),
+        "greedy": cfg.agent.greedy,
+        "temperature": cfg.agent.temperature,
+        "loop_breaking": cfg.agent.loop_breaking,
+    }
+    if any(split_name(split_seed(name)[0])[1] for name in agents):
+        # results 2: rows with lookahead carry diff_vs_plain; 3: and lookahead_searched/replaced_rate
+        sections["agent"]["plan"] = OmegaConf.to_container(cfg.agent.plan) | {"results": 3}
+    sections["results_version"] = RESULTS_VERSION  # results made before a new column are played again
+    sections["simulator"] = SIMULATOR_VERSION  # games played by older rules are played again
+    if sections["evaluate"].get("train_seeds"):
+        # 2: interval floors as if the seeds' games were independent; 3: every column has its mean
+        sections["seed_stats"] = 3
+    sections["checkpoints"] = {}
+    for name in agents:
+        base, seed = split_seed(name)
+        seeded = cfg if seed is None else with_train_seed(cfg, seed)
+        path = checkpoint_for(seeded, base) if name not in ("baseline", "oracle") else None
+        if path is not None and path.exists():
+            sections["checkpoints"][name] = hashlib.sha256(path.read_bytes()).hexdigest()
+    return Path(cfg.paths.root) / cfg.paths.outputs / "evaluate" / "cache" / digest(sections)
+
+
+def cached_rows(cache: Path) -> list[dict] | None:
+    """The rows of a cache entry; None if there is none, or it is unreadable or lacks one of its files
+    (then it is replayed and rewritten: the cache holds derived results only)."""
+    path = cache / "results.json"
+    if not path.exists():
+        return None
+    try:
+        results = json.loads(path.read_text())
+        rows = results["rows"]
+        rows[0]["success_rate"]
+        files = [
+            "results.csv",
+            "games.parquet",
+            *(["seed_summary.csv"] if results.get("seed_summary") else []),
+        ]
+        files += [f"gifs/{name}" for name in results["gifs"]]
+    except (ValueError, KeyError, IndexError, TypeError) as err:
+        print(f"note: cached results {path} are unreadable ({type(err).__name__}); playing the games again.")
+        return None
+    missing = [name for name in files if not (cache / name).is_file()]
+    if missing:
+        print(f"note: cached results {cache} lack {', '.join(missing[:3])}; playing the games again.")
+        return None
+    return rows
+
+
+def copy_results(cache: Path, out: Path) -> None:
+    """A cache entry into the run dir, results.json last (a run dir with results.json has everything)."""
+    shutil.copytree(
+        cache,
+        out,
+        dirs_exist_ok=True,
+        ignore=lambda folder, names: ["results.json"] if folder == str(cache) else [],
+    )
+    shutil.copy2(cache / "results.json", out / "results.json")
+
+
+def store(out: Path, cache: Path) -> None:
+    """Copy this run's results into the cache atomically (a cache entry that exists is complete)."""
+    with atomic_dir(cache) as tmp:
+        for name in ("results.csv", "results.json", "games.parquet", "seed_summary.csv"):
+            if (out / name).exists():  # seed_summary.csv: with evaluate.train_seeds only
+                shutil.copy2(out / name, tmp / name)
+        if (out / "gifs").exists():
+            shutil.copytree(out / "gifs", tmp / "gifs")
