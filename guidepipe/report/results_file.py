@@ -67,12 +67,7 @@ def read_results(path: Path) -> dict:
     """The contents of ``path``; GuidepipeError naming the first thing the report cannot read."""
     try:
         data = json.loads(path.read_text())
-        problem = None if data["rows"] else "it has no rows"
-        for kind, rows in (("row", data["rows"]), ("seed summary row", data.get("seed_summary") or [])):
-            for i, row in enumerate(rows):
-                problem = problem or (f"{kind} {i} {found}" if (found := _row_problem(row)) else None)
-        for key in ("env", "human", "games", "seed"):
-            problem = problem or (None if key in data else f"it has no `{key}`")
+        problem = _first_problem(data)
     except (ValueError, KeyError, TypeError, AttributeError) as err:
         problem = f"{type(err).__name__}: {err}"
     if problem:
@@ -81,6 +76,18 @@ def read_results(path: Path) -> dict:
             "evaluate` again to write a complete one, or point report.results at another run's results.json."
         )
     return data
+
+
+def _first_problem(data: dict) -> str | None:
+    if not data["rows"]:
+        return "it has no rows"
+    for kind, rows in (("row", data["rows"]), ("seed summary row", data.get("seed_summary") or [])):
+        for i, row in enumerate(rows):
+            found = _row_problem(row)
+            if found:
+                return f"{kind} {i} {found}"
+    missing = [key for key in ("env", "human", "games", "seed") if key not in data]
+    return f"it has no `{missing[0]}`" if missing else None
 
 
 def _row_problem(row: dict) -> str | None:
