@@ -203,7 +203,9 @@ def run(cfg: DictConfig, tracker) -> dict:
     if changed:
         print(f"note: {changed}; training it again.")
         force = True  # nothing of the old data is continued: not last.pt (train.resume), not a shorter run
-    elif usable and not cfg.train.resume:
+    elif usable:  # best.pt is written when a training ends: there is nothing left to resume
+        if cfg.train.resume:
+            print(f"note: train.resume=true: the training in {stable} has finished; nothing to resume.")
         return _skip(cfg, tracker, stable)
     dataset = load_processed(cfg)
     run_dir = _run_dir(cfg)
@@ -271,6 +273,8 @@ def _fit(cfg, dataset, run_dir: Path, stable: Path, resolved: dict, tracker, for
     elif cfg.train.resume and (stable / "last.pt").exists() and not force:
         trainer.resume(stable / "last.pt")
         print(f"train: resumed from {stable / 'last.pt'} after epoch {trainer.epoch}")
+    elif cfg.train.resume and force:
+        print("train: train.force=true trains afresh; train.resume=true is not applied")
     elif cfg.train.resume:
         print(f"train: nothing to resume in {stable}; starting afresh")
     print(

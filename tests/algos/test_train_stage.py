@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -153,6 +155,21 @@ def test_resume_with_more_epochs_continues_the_shorter_run(compose_cfg, tmp_path
     assert resumed["epochs"] == 4 and got["epoch"] == reference["epoch"] == 4
     assert all(torch.equal(got["policy"][k], reference["policy"][k]) for k in reference["policy"])
     assert load_checkpoint(train.checkpoint_dir(short) / "last.pt")["epoch"] == short_before["epoch"] == 2
+
+
+def test_resume_of_a_finished_training_reuses_it_and_force_says_resume_is_not_applied(compose_cfg, capsys):
+    """train.resume=true on a finished model trained it again (a new run, best.pt rewritten), and with
+    train.force=true it said "nothing to resume" beside a last.pt."""
+    cfg = compose_cfg(*FAST, "train.epochs=2", "train.patience=0", stage="train")
+    write_processed_like(cfg)
+    first = train.run(cfg, NullTracker())
+    stamp = Path(first["checkpoint"]).stat().st_mtime_ns
+    capsys.readouterr()
+    again = train.run(_changed(cfg, **{"train.resume": True}), NullTracker())
+    assert "has finished; nothing to resume" in capsys.readouterr().out and again["skipped"]
+    assert Path(first["checkpoint"]).stat().st_mtime_ns == stamp
+    train.run(_changed(cfg, **{"train.resume": True, "train.force": True}), NullTracker())
+    assert "train.force=true trains afresh; train.resume=true is not applied" in capsys.readouterr().out
 
 
 def test_learned_agent_acts_on_a_batch_and_refuses_another_representation(compose_cfg):
