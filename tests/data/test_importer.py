@@ -463,7 +463,7 @@ def test_a_model_of_recordings_that_changed_is_trained_again_not_reused(
     preprocess.run(cfg, NullTracker())
     first = train.run(cfg, NullTracker())
     old_weights = load_checkpoint(first["checkpoint"])["policy"]
-    assert not first["skipped"] and train.run(cfg, NullTracker())["skipped"] is not resume
+    assert not first["skipped"] and train.run(cfg, NullTracker())["skipped"]  # resume too: it has finished
     recorded.write_game(games, 1, recorded.success_game())  # game 01 is another game now
     shutil.rmtree(raw)
     collect.run(cfg, NullTracker())
