@@ -108,6 +108,11 @@ def read_processed(directory: str | Path, missing_hint: str = "") -> ProcessedDa
     return ProcessedDataset(directory, obs, table, meta)
 
 
+REBUILD = (
+    "The file is corrupted or another tool wrote it; delete the dataset folder and run preprocess again."
+)
+
+
 def _check_split(table: pd.DataFrame, path: str) -> None:
     bad = np.flatnonzero(~table["split"].isin(SPLITS).to_numpy())
     if bad.size:
@@ -119,8 +124,7 @@ def _check_split(table: pd.DataFrame, path: str) -> None:
     if (mixed > 1).any():  # validation accuracy on rows of games trained on would flatter the model
         raise GuidepipeError(
             f"{path}: episode {int(mixed.index[mixed.to_numpy() > 1][0])} has rows in both splits; splits are by "
-            "episode. The file is corrupted or another tool wrote it; delete the dataset folder and run "
-            "preprocess again."
+            f"episode. {REBUILD}"
         )
 
 
@@ -138,8 +142,7 @@ def _check_indices(table: pd.DataFrame, path: str) -> None:
         raise GuidepipeError(
             f"{path}: next_index of row {row} (episode {int(episode[row])}, t={int(t[row])}) is row {int(nxt[row])} "
             f"(episode {int(episode[nxt[row]])}, t={int(t[nxt[row]])}), not a later row of the same episode "
-            f"({bad.size} row(s) in all). The file is corrupted or another tool wrote it; delete the dataset "
-            "folder and run preprocess again."
+            f"({bad.size} row(s) in all). {REBUILD}"
         )
 
 
