@@ -55,11 +55,18 @@ def check_known_keys(cfg: DictConfig) -> None:
 
 
 def nearest_key(key: str, known: list[str]) -> str | None:
-    """The real key most like a misspelt one: at the same depth (``collect.gmaes`` -> ``collect.games``),
+    """The real key most like a misspelt one: the same but for dots and underscores
+    (``hydra.rundir`` -> ``hydra.run.dir``), else at the same depth (``collect.gmaes`` -> ``collect.games``),
     else by its last part anywhere (``epoch`` -> ``train.epochs``; ``games`` -> ``collect.games or
     evaluate.games``), or None when nothing is close."""
     import difflib
 
+    def squashed(k: str) -> str:
+        return k.replace(".", "").replace("_", "").lower()
+
+    joined = [k for k in known if squashed(k) == squashed(key)]  # hydra.rundir -> hydra.run.dir
+    if joined:
+        return joined[0]
     alike = [k for k in known if k.count(".") == key.count(".")]
     near = difflib.get_close_matches(key, alike, n=1)
     if near:

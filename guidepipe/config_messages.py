@@ -53,6 +53,12 @@ def config_message(stage: str, err: Exception, overrides: list[str], conf: Path)
         )
     near = _nearest_key(stage, key, overrides, conf) if key else None
     detail += f" (did you mean {near}?)" if near and near != key else ""
+    in_file = re.match(r"In '([\w/.-]+)'", detail)  # the key was set in a conf/ file, not on the command line
+    if in_file:
+        return (
+            f"guidepipe {stage}: the configuration was refused before any work: {detail}. Fix the key in "
+            f"{conf / in_file.group(1)}.yaml (`guidepipe {stage} --help` lists every key with its default value)."
+        )
     return (
         f"guidepipe {stage}: the configuration was refused before any work: {detail}. "
         f"Check the spelling and type of the key (`guidepipe {stage} --help` lists every key with its "
@@ -116,12 +122,19 @@ def _nearest_key(stage: str, key: str, overrides: list[str], conf: Path) -> str 
 
     groups = _groups(conf)  # `epoch=3` is no group choice
     choices = [o for o in overrides if "=" in o and o.split("=", 1)[0].split("@")[0] in groups]
-    try:
-        cfg = hydra_compose("config", overrides=[f"stage={stage}", *choices])
-    except Exception:  # a bad group choice: no suggestion rather than a second error
+    hydra_key = key.split(".")[0] == "hydra"  # Hydra's own keys are matched among themselves only
+    for chosen in (choices, []):  # without the choices when one of them holds the misspelt key
+        try:
+            cfg = hydra_compose(
+                "config", overrides=[f"stage={stage}", *chosen], return_hydra_config=hydra_key
+            )
+            break
+        except Exception:  # a bad group choice: no suggestion rather than a second error
+            cfg = None
+    if cfg is None:
         return None
-    known = [k for k in all_keys(OmegaConf.to_container(cfg, resolve=False)) if not k.startswith("hydra")]
-    return nearest_key(key, known)
+    keys = all_keys(OmegaConf.to_container(cfg, resolve=False))
+    return nearest_key(key, [k for k in keys if (k.split(".")[0] == "hydra") == hydra_key])
 
 
 def _sections() -> set[str]:

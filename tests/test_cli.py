@@ -20,6 +20,12 @@ def test_help_lists_every_stage():
         assert f"  {stage} " in result.stdout
 
 
+def test_python_dash_m_guidepipe_is_the_same_command():
+    """`python -m guidepipe` said guidepipe has no __main__ (a venv without its scripts on PATH)."""
+    result = subprocess.run([sys.executable, "-m", "guidepipe", "--help"], capture_output=True, text=True)
+    assert result.returncode == 0 and result.stdout == guidepipe("--help").stdout
+
+
 def test_stage_help_shows_its_config():
     result = guidepipe("evaluate", "--help")
     assert result.returncode == 0
@@ -206,6 +212,24 @@ def test_config_group_mistakes_name_the_fix(tmp_path, monkeypatch):
         compose("collect", ["experiment=mine"])
 
 
+def test_a_misspelt_key_in_a_conf_file_names_the_file_and_the_nearest_key(tmp_path, monkeypatch):
+    """The nearest key was looked for in a compose with the same file, which failed again: no hint, and
+    the advice was for an override (+key=value)."""
+    import shutil
+
+    from guidepipe.cli import compose, conf_dir
+    from guidepipe.errors import ConfigError
+
+    shutil.copytree(conf_dir(), tmp_path / "conf")
+    (tmp_path / "conf" / "experiment" / "typo.yaml").write_text("# @package _global_\ntrain:\n  epoch: 3\n")
+    monkeypatch.setenv("GUIDEPIPE_CONF", str(tmp_path / "conf"))
+    with pytest.raises(ConfigError) as err:
+        compose("train", ["experiment=typo"])
+    message = str(err.value)
+    assert "(did you mean train.epochs?)" in message and "+key=value" not in message
+    assert f"Fix the key in {tmp_path / 'conf' / 'experiment' / 'typo.yaml'}" in message
+
+
 def test_a_failed_run_in_a_given_run_dir_leaves_the_users_folders(tmp_path):
     """Its two parents were removed when empty, as runs/<stage>/ and runs/ are, though the user made them."""
     (tmp_path / "mine" / "a").mkdir(parents=True)
@@ -359,6 +383,7 @@ def test_an_absolute_outputs_folder_holds_the_run_dirs(tmp_path):
         (["train", "+games=3"], "did you mean collect.games or evaluate.games?"),
         (["train", "collect=import", "collect.pathh=x"], "did you mean collect.path?"),
         (["trian"], "did you mean train?"),
+        (["report", "hydra.rundir=x"], "did you mean hydra.run.dir?"),  # Hydra's keys among Hydra's keys
     ],
 )
 def test_misspellings_get_the_nearest_real_name(args, hint):
