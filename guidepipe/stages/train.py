@@ -277,6 +277,11 @@ def _fit(cfg, dataset, run_dir: Path, stable: Path, resolved: dict, tracker, for
         print("train: train.force=true trains afresh; train.resume=true is not applied")
     elif cfg.train.resume:
         print(f"train: nothing to resume in {stable}; starting afresh")
+    if trainer.epoch:  # resumed: the run shows the whole curve, and where its first epochs came from
+        resumed = shorter or stable / "last.pt"
+        tracker.set_tags({"resumed_from": str(resumed), "resumed_after_epoch": str(trainer.epoch)})
+        for metrics in trainer.history:
+            tracker.log_metrics({k: v for k, v in metrics.items() if k != "epoch"}, step=metrics["epoch"])
     print(
         f"train {agent_name(cfg)} on {dataset.path.name}: {len(trainer.train_idx)} train / "
         f"{len(trainer.val_idx)} val rows, obs {list(trainer.obs_shape)} {trainer.obs_dtype}, "

@@ -270,3 +270,24 @@ def test_training_threads_follow_the_config_then_omp_num_threads(monkeypatch):
     assert training_threads(0) == len(os.sched_getaffinity(0))
     monkeypatch.setenv("OMP_NUM_THREADS", "junk")
     assert training_threads(0) == len(os.sched_getaffinity(0))
+
+
+def test_a_resumed_run_shows_the_whole_curve_and_where_it_resumed_from(compose_cfg, tmp_path):
+    """Its metrics started at the resumed epoch, and nothing linked it to the run that stopped."""
+    import mlflow
+
+    cfg = compose_cfg(*FAST, "train.epochs=4", "train.patience=0", stage="train")
+    write_processed_like(cfg)
+    tracker = MlflowTracker("sqlite:///outputs/mlflow.db", "train-test", root=tmp_path)
+    short = _changed(cfg, **{"train.epochs": 2})
+    train.run(short, tracker)
+    train.run(_changed(cfg, **{"train.resume": True}), tracker)
+    client = mlflow.MlflowClient(tracking_uri=tracker.uri)
+    runs = client.search_runs([client.get_experiment_by_name("train-test").experiment_id])
+    (resumed,) = [r for r in runs if "resumed_from" in r.data.tags]
+    (first,) = [r for r in runs if "resumed_from" not in r.data.tags]
+    assert resumed.data.tags["resumed_from"] == str(train.checkpoint_dir(short) / "last.pt")
+    assert resumed.data.tags["resumed_after_epoch"] == "2"
+    curve = {m.step: m.value for m in client.get_metric_history(resumed.info.run_id, "val_acc")}
+    before = {m.step: m.value for m in client.get_metric_history(first.info.run_id, "val_acc")}
+    assert sorted(curve) == [1, 2, 3, 4] and all(curve[e] == before[e] for e in before)
