@@ -239,6 +239,23 @@ def _train(cfg: DictConfig, tracker, dataset, run_dir: Path, stable: Path, force
     }  # fmt: skip
 
 
+def learned_from(resolved: dict) -> dict:
+    """The config a checkpoint keeps: the sections its key hashes, without the keys of how the run was
+    carried out, so the same training gives the same best.pt however it was launched (`all` or `train`,
+    with or without tracking, resumed or not); the run dir's config.yaml keeps the whole command."""
+    kept = {s: resolved[s] for s in TRAIN_SECTIONS}
+    kept["train"] = {k: v for k, v in kept["train"].items() if k not in NOT_HASHED_TRAIN}
+    return kept
+
+
+def _relative(path: Path, root: Path) -> str:
+    """``path`` from the root when it lies under it, so checkouts in other folders write the same bytes."""
+    try:
+        return str(path.resolve().relative_to(root.resolve()))
+    except ValueError:
+        return str(path)
+
+
 def training_threads(configured: int) -> int:
     """torch's thread count: ``train.threads``, else OMP_NUM_THREADS, else every core this process
     may use (guidepipe/cores.py). Fixed per run so results repeat."""
@@ -254,9 +271,9 @@ def _fit(cfg, dataset, run_dir: Path, stable: Path, resolved: dict, tracker, for
     torch.set_num_threads(training_threads(int(cfg.train.threads)))
     meta = {
         "representation": dataset.meta.get("representation", {}),
-        "config": resolved,
+        "config": learned_from(resolved),
         "dataset": {
-            "path": str(dataset.path),
+            "path": _relative(dataset.path, Path(cfg.paths.root)),
             "name": dataset.path.name,
             "rows": len(dataset.transitions),
             "source_hash": dataset.meta.get("source", {}).get("content_hash", ""),

@@ -291,3 +291,22 @@ def test_a_resumed_run_shows_the_whole_curve_and_where_it_resumed_from(compose_c
     curve = {m.step: m.value for m in client.get_metric_history(resumed.info.run_id, "val_acc")}
     before = {m.step: m.value for m in client.get_metric_history(first.info.run_id, "val_acc")}
     assert sorted(curve) == [1, 2, 3, 4] and all(curve[e] == before[e] for e in before)
+
+
+def test_the_same_training_writes_the_same_best_pt_however_it_was_launched(compose_at, tmp_path):
+    """best.pt kept the whole command's config (stage, evaluate.*, tracking, paths.root, train.progress),
+    so `all` and `train` wrote other bytes for the same weights, and evaluate's cache, which hashes the
+    checkpoint file, played the same agent again."""
+    import shutil
+
+    first = compose_at(tmp_path / "a", *FAST, "model=bc", stage="train")
+    write_processed_like(first)
+    shutil.copytree(tmp_path / "a" / "data", tmp_path / "b" / "data")
+    second = compose_at(
+        tmp_path / "b", *FAST, "model=bc", "evaluate.games=7", "train.progress=true", stage="all"
+    )
+    paths = [Path(train.run(cfg, NullTracker())["checkpoint"]) for cfg in (first, second)]
+    assert paths[0].read_bytes() == paths[1].read_bytes()
+    kept = load_checkpoint(paths[0])
+    assert set(kept["config"]) == set(train.TRAIN_SECTIONS) and "progress" not in kept["config"]["train"]
+    assert not Path(kept["dataset"]["path"]).is_absolute()
