@@ -207,7 +207,8 @@ def _with_lookahead(agent, cfg: DictConfig, params: EnvParams):
             f"agent '{agent.name}+plan' samples its moves, and agent.greedy=true asks for the argmax; set "
             "agent.greedy=false (the default agent config) to evaluate agents with lookahead."
         )
-    plan = OmegaConf.to_container(cfg.agent.plan)  # PlanConfig's fields are the agent's keywords
+    # PlanConfig's fields are the agent's keywords
+    plan = OmegaConf.to_container(cfg.agent.plan, resolve=True)
     return LookaheadAgent(agent, params, seed=int(cfg.evaluate.seed), **plan)
 
 

@@ -75,6 +75,7 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
         cached = cached_rows(cache) if cfg.evaluate.reuse else None
         if cached is not None:
             copy_results(cache, out)
+            _name_sources(out / "results.json", _learned_sources(agents))
             print(
                 f"evaluate: reusing {cache} (same agents, checkpoints, env and suites; evaluate.reuse=false replays)"
             )
@@ -295,6 +296,14 @@ def _vs(row: dict, other: str) -> str:
 def _learned_sources(agents: dict) -> dict:
     """Checkpoint and training dataset of every learned agent, so results say what was evaluated."""
     return {name: agent.source for name, agent in agents.items() if getattr(agent, "source", None)}
+
+
+def _name_sources(path: Path, sources: dict) -> None:
+    """Reused results name the checkpoints this run was given: the same bytes may lie elsewhere
+    (``+agent.checkpoints.bc=`` a copy) and come from another run's data folder."""
+    results = json.loads(path.read_text())
+    if results.get("learned_agents") != sources:
+        atomic_write_text(path, json.dumps(results | {"learned_agents": sources}, indent=2))
 
 
 def _write_results(

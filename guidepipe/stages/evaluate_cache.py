@@ -1,6 +1,6 @@
 """evaluate's results cache: results are addressed by what they depend on (env, human, suites, agent
-settings, the bytes of every learned agent's checkpoint), stored whole, and reused only when every
-file of an entry is there."""
+settings, the bytes of every learned agent's checkpoint), stored whole with a checksum of every file,
+and reused only when every file of an entry is there as it was stored."""
 
 from __future__ import annotations
 
@@ -18,7 +18,8 @@ from guidepipe.evaluation.agents import checkpoint_for
 from guidepipe.evaluation.seeds import split_seed, with_train_seed
 from guidepipe.stages.variants import split_name
 
-RESULTS_VERSION = 6  # 6: one header whoever played, results.json names its GIFs
+RESULTS_VERSION = 7  # 6: one header whoever played, results.json names its GIFs; 7: checksums.json
+CHECKSUMS = "checksums.json"  # sha256 of every other file of an entry, written last
 
 
 def cache_dir(cfg: DictConfig, agents: dict) -> Path:
@@ -26,9 +27,13 @@ def cache_dir(cfg: DictConfig, agents: dict) -> Path:
     bytes of every learned agent's checkpoint (so a retrained agent is played again)."""
     sections = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("env", "human")}
     sections["human"] = resolved_human(sections["human"], cfg.env.step_size)
-    # reuse and workers change how results are got, not what they are
+    sections["env"].pop("gamma", None)  # a game's return is the plain sum of its rewards: no discount
+    # reuse and workers change how results are got, not what they are; resolved, so that
+    # evaluate.seed=${seed} is addressed by the seed it names, not by its text
     sections["evaluate"] = {
-        k: v for k, v in OmegaConf.to_container(cfg.evaluate).items() if k not in ("reuse", "workers")
+        k: v
+        for k, v in OmegaConf.to_container(cfg.evaluate, resolve=True).items()
+        if k not in ("reuse", "workers")
     }
     if not sections["evaluate"].get("train_seeds"):
         sections["evaluate"].pop("train_seeds", None)  # results from before the key existed stay valid
@@ -40,7 +45,7 @@ def cache_dir(cfg: DictConfig, agents: dict) -> Path:
     }
     if any(split_name(split_seed(name)[0])[1] for name in agents):
         # results 2: rows with lookahead carry diff_vs_plain; 3: and lookahead_searched/replaced_rate
-        sections["agent"]["plan"] = OmegaConf.to_container(cfg.agent.plan) | {"results": 3}
+        sections["agent"]["plan"] = OmegaConf.to_container(cfg.agent.plan, resolve=True) | {"results": 3}
     sections["results_version"] = RESULTS_VERSION  # results made before a new column are played again
     sections["simulator"] = SIMULATOR_VERSION  # games played by older rules are played again
     if sections["evaluate"].get("train_seeds"):
@@ -79,7 +84,26 @@ def cached_rows(cache: Path) -> list[dict] | None:
     if missing:
         print(f"note: cached results {cache} lack {', '.join(missing[:3])}; playing the games again.")
         return None
+    try:
+        stored = json.loads((cache / CHECKSUMS).read_text())
+    except (OSError, ValueError):
+        stored = None
+    changed = [
+        n
+        for n in ["results.json", *files]
+        if not isinstance(stored, dict) or stored.get(n) != _sha256(cache / n)
+    ]
+    if changed:  # edited, truncated or damaged since it was stored: derived results, so played again
+        print(
+            f"note: cached results {cache} changed since they were stored ({', '.join(changed[:3])}); "
+            "playing the games again."
+        )
+        return None
     return rows
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def copy_results(cache: Path, out: Path) -> None:
@@ -88,7 +112,7 @@ def copy_results(cache: Path, out: Path) -> None:
         cache,
         out,
         dirs_exist_ok=True,
-        ignore=lambda folder, names: ["results.json"] if folder == str(cache) else [],
+        ignore=lambda folder, names: ["results.json", CHECKSUMS] if folder == str(cache) else [],
     )
     shutil.copy2(cache / "results.json", out / "results.json")
 
@@ -101,3 +125,5 @@ def store(out: Path, cache: Path) -> None:
                 shutil.copy2(out / name, tmp / name)
         if (out / "gifs").exists():
             shutil.copytree(out / "gifs", tmp / "gifs")
+        files = sorted(p.relative_to(tmp).as_posix() for p in tmp.rglob("*") if p.is_file())
+        (tmp / CHECKSUMS).write_text(json.dumps({name: _sha256(tmp / name) for name in files}, indent=1))

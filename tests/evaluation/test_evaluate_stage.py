@@ -164,3 +164,68 @@ def test_a_cache_entry_missing_a_file_is_played_again(compose_cfg, tmp_path, cap
         evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "again")
         assert f"lack {lost}; playing the games again" in capsys.readouterr().out
         assert (tmp_path / "again" / lost).is_file() and (cache / lost).is_file()  # played and stored
+
+
+def test_a_seed_given_by_interpolation_is_addressed_by_its_value(compose_cfg, tmp_path, capsys):
+    """The cache hashed evaluate's section unresolved: evaluate.seed=${seed} with seed=2 reused the
+    games of seed=1, and its results.json said seed 1."""
+    overrides = ("agent.agents=[baseline]", "evaluate.suites=[1]", "evaluate.games=6", "evaluate.gifs=0")
+    by_seed = {}
+    for seed in (1, 2):
+        cfg = compose_cfg(*overrides, "evaluate.seed=${seed}", f"seed={seed}", stage="evaluate")
+        evaluate.run(cfg, NullTracker(), out_dir=tmp_path / f"seed{seed}")
+        by_seed[seed] = json.loads((tmp_path / f"seed{seed}" / "results.json").read_text())
+    assert "reusing" not in capsys.readouterr().out
+    assert [by_seed[s]["seed"] for s in (1, 2)] == [1, 2]
+    direct = evaluate.run(compose_cfg(*overrides, "evaluate.seed=2", stage="evaluate"), NullTracker(),
+                          out_dir=tmp_path / "direct")  # fmt: skip
+    assert "reusing" in capsys.readouterr().out and direct["results"] == by_seed[2]["rows"]
+
+
+def test_a_cache_entry_changed_since_it_was_stored_is_played_again(compose_cfg, tmp_path, capsys):
+    """An edited figure or a truncated games.parquet in the cache was copied into the run as it was."""
+    overrides = ("agent.agents=[baseline]", "evaluate.suites=[0]", "evaluate.games=6", "evaluate.gifs=1")
+    cfg = compose_cfg(*overrides, stage="evaluate")
+    first = evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "run1")
+    (cache,) = (tmp_path / "outputs" / "evaluate" / "cache").iterdir()
+    results = json.loads((cache / "results.json").read_text())
+    results["rows"][0]["success_rate"] = 0.95
+    (cache / "results.json").write_text(json.dumps(results))
+    games = (cache / "games.parquet").read_bytes()
+    (cache / "games.parquet").write_bytes(games[:100])
+    capsys.readouterr()
+    again = evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "run2")
+    out = capsys.readouterr().out
+    assert "changed since they were stored (results.json, games.parquet)" in out and "reusing" not in out
+    assert again["results"] == first["results"]
+    assert (cache / "games.parquet").read_bytes() == games  # played and stored again
+    assert not (tmp_path / "run2" / "checksums.json").exists()  # the cache's own record stays in the cache
+
+
+def test_reused_results_name_the_checkpoint_this_run_was_given(compose_cfg, tmp_path, capsys):
+    """A copy of a checkpoint has the same bytes, so its results are reused; they named the original."""
+    import shutil
+
+    from algos.algos_data import write_processed_like
+
+    from guidepipe.stages import train
+
+    common = (
+        "repr=world",
+        "train.epochs=2",
+        "train.batch_size=64",
+        "train.progress=false",
+        "model.hidden=[64]",
+    )
+    trained = compose_cfg(*common, "model=bc", stage="train")
+    write_processed_like(trained)
+    folder = Path(train.run(trained, NullTracker())["checkpoint"]).parent
+    plays = (*common, "agent.agents=[bc]", "evaluate.suites=[0]", "evaluate.games=4", "evaluate.gifs=0")
+    evaluate.run(compose_cfg(*plays, stage="evaluate"), NullTracker(), out_dir=tmp_path / "run1")
+    shutil.copytree(folder, tmp_path / "copy")
+    capsys.readouterr()
+    cfg = compose_cfg(*plays, f"+agent.checkpoints.bc={tmp_path / 'copy'}", stage="evaluate")
+    evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "run2")
+    assert "reusing" in capsys.readouterr().out
+    named = json.loads((tmp_path / "run2" / "results.json").read_text())["learned_agents"]["bc"]["checkpoint"]
+    assert Path(named) == tmp_path / "copy" / "best.pt"
