@@ -2,7 +2,8 @@
 
 Files: ``obs.npy`` (float32 features or uint8 images, one row per kept frame, read back by memory
 map), ``transitions.parquet`` (guidepipe.data.transitions) and ``meta.json`` (schema version,
-representation meta, config and its hash, source content hash, frame counts). The directory is
+representation meta, config and its hash, source content hash, frame counts, and the sha256 of the
+two data files, ``content_hash``). The directory is
 built beside its final name and renamed into place after every file is written, so a directory
 that exists is complete; ``read_processed`` still checks every file it relies on.
 """
@@ -20,11 +21,12 @@ from omegaconf import DictConfig
 
 from guidepipe.data import keys, schema
 from guidepipe.data.atomic import atomic_dir
-from guidepipe.data.raw import read_manifest, read_parquet
+from guidepipe.data.raw import content_hash, read_manifest, read_parquet
 from guidepipe.data.transitions import SPLITS, TRANSITION_COLUMNS
 from guidepipe.errors import GuidepipeError
 
 OBS_DTYPES = ("float32", "uint8")
+FILES = ("obs.npy", "transitions.parquet")  # what meta.json's content_hash covers
 
 
 @dataclass(frozen=True)
@@ -63,6 +65,7 @@ def write_processed(
             "rows": len(transitions),
             "obs_shape": list(obs_shape),
             "obs_dtype": obs_dtype,
+            "content_hash": content_hash(tmp, FILES),
         }
         (tmp / "meta.json").write_text(json.dumps(full, indent=2, sort_keys=True) + "\n")
     return full
@@ -105,6 +108,11 @@ def read_processed(directory: str | Path, missing_hint: str = "") -> ProcessedDa
         )
     _check_indices(table, str(directory / "transitions.parquet"))
     _check_finite(obs, directory / "obs.npy")
+    if "content_hash" in meta and content_hash(directory, FILES) != meta["content_hash"]:  # older: none
+        raise GuidepipeError(
+            f"{directory}: obs.npy or transitions.parquet does not match the content hash in meta.json; it "
+            "was changed after writing. Delete the folder and run preprocess again."
+        )
     return ProcessedDataset(directory, obs, table, meta)
 
 

@@ -10,6 +10,7 @@ so a new folder.
 
 from __future__ import annotations
 
+import re
 import time
 from collections.abc import Iterator
 
@@ -24,7 +25,7 @@ from guidepipe.config import env_params
 from guidepipe.data import keys
 from guidepipe.data.idle import idle_mask, remove_idle
 from guidepipe.data.importer import find_games, input_hash
-from guidepipe.data.processed import write_processed
+from guidepipe.data.processed import read_processed, write_processed
 from guidepipe.data.raw import RawDataset, maps_arrays, read_manifest, read_raw
 from guidepipe.data.transitions import build_transitions
 from guidepipe.errors import GuidepipeError
@@ -111,14 +112,29 @@ def obs_chunks(
 
 
 def reusable(target, raw: RawDataset) -> dict | None:
-    """The meta of an existing output built from this raw content, else None."""
+    """The meta of an existing output built from this raw content, else None. One that fails
+    read_processed's checks (a truncated obs.npy, files changed since they were written) is named and
+    built again, as are features from before meta.json held their checksum: they are derived data."""
     if not target.is_dir():
         return None
     try:
         meta = read_manifest(target, kind="processed", name="meta.json")
     except GuidepipeError:
         return None  # unreadable: rebuilt and replaced below
-    return meta if meta.get("source", {}).get("content_hash") == raw.content_hash else None
+    if meta.get("source", {}).get("content_hash") != raw.content_hash:
+        return None
+    try:
+        read_processed(target)
+    except GuidepipeError as err:
+        print(f"note: {_without_advice(str(err))} Building it again.")
+        return None
+    return meta if "content_hash" in meta else None
+
+
+def _without_advice(message: str) -> str:
+    """A processed-data refusal without its "delete ... and run preprocess again", which this does."""
+    advice = r"[;.]?\s*(The file is corrupted or another tool wrote it; )?[Dd]elete (\S+|the folder|the dataset folder) and run preprocess again\.?"
+    return re.sub(advice, ".", message)
 
 
 def check_options(cfg: DictConfig) -> None:

@@ -147,6 +147,35 @@ def test_preprocess_removes_idle_splits_and_reuses(pre_cfg):
     assert preprocess.run(cfg, NullTracker())["reused"]
 
 
+@pytest.mark.parametrize("damage", ["truncated", "rows reversed", "no checksum"])
+def test_damaged_or_unchecked_features_are_built_again_not_reused(pre_cfg, capsys, damage):
+    """preprocess said "up to date" for a truncated obs.npy (train failed on it) and for features
+    changed in place (train learned from them without a word)."""
+    import json
+
+    cfg = pre_cfg("repr=world")
+    preprocess.run(cfg, NullTracker())
+    target = keys.processed_dir(cfg)
+    good = (target / "obs.npy").read_bytes()
+    if damage == "truncated":
+        (target / "obs.npy").write_bytes(good[: len(good) // 2])
+    elif damage == "rows reversed":
+        obs = np.load(target / "obs.npy")
+        np.save(target / "obs.npy", obs[::-1].copy())
+        with pytest.raises(GuidepipeError, match="does not match the content hash in meta.json"):
+            load_processed(cfg)  # train refuses them too
+    else:  # features from before meta.json held their checksum
+        meta = json.loads((target / "meta.json").read_text())
+        del meta["content_hash"]
+        (target / "meta.json").write_text(json.dumps(meta))
+    capsys.readouterr()
+    result = preprocess.run(cfg, NullTracker())
+    out = capsys.readouterr().out
+    assert not result["reused"] and "up to date" not in out
+    assert (damage == "no checksum") or ("Building it again" in out and "run preprocess again" not in out)
+    assert (target / "obs.npy").read_bytes() == good and load_processed(cfg).meta["content_hash"]
+
+
 def test_preprocess_features_equal_the_online_path(pre_cfg):
     from guidepipe import representations
     from guidepipe.config import env_params
