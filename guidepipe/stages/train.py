@@ -138,6 +138,12 @@ def _loads(best: Path) -> bool:
 
     try:
         load_checkpoint(best)
+        written = _written_sha256(best.parent / "summary.json")
+        if written is not None and written != _sha256(best):  # none: a training from before the record
+            print(
+                f"note: {best} is not the checkpoint its training wrote (changed since); training again to replace it."
+            )
+            return False
     except GuidepipeError as err:
         version = err.version if isinstance(err, CheckpointVersionError) else None
         if isinstance(version, int) and version > VERSION:  # not ours to overwrite
@@ -154,6 +160,20 @@ def _loads(best: Path) -> bool:
             print(f"note: {str(err).split(';')[0].rstrip('.')}; training again to replace it.")
         return False
     return True
+
+
+def _sha256(path: Path) -> str:
+    import hashlib
+
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _written_sha256(summary: Path) -> str | None:
+    """The sha256 of the best.pt a training wrote beside this summary.json, if it recorded one."""
+    try:
+        return json.loads(summary.read_text()).get("best_sha256")
+    except (OSError, ValueError, AttributeError):
+        return None
 
 
 def _log_reused(cfg: DictConfig, tracker, stable: Path, summary: dict) -> None:
@@ -322,6 +342,7 @@ def _finish(cfg, result, run_dir: Path, stable: Path, tracker) -> None:
     summary = {
         "best_val_acc": result.best_val_acc, "best_epoch": result.best_epoch, "epochs": result.epochs,
         "stopped_early": result.stopped_early, "run_dir": str(run_dir),
+        "best_sha256": _sha256(result.best_path),
     }  # fmt: skip
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     _copy_atomic(run_dir / "summary.json", stable / "summary.json")

@@ -43,10 +43,10 @@ def test_train_writes_config_addressed_checkpoint_and_reuses_it(compose_cfg, cap
     assert "skipping" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("damage", ["truncated", "foreign", "unmarked"])
+@pytest.mark.parametrize("damage", ["truncated", "foreign", "unmarked", "weights changed"])
 def test_a_best_pt_that_cannot_be_loaded_is_trained_again_not_reused(compose_cfg, capsys, damage):
     """A best.pt cut short (a full disk, a partial copy) was taken as complete and skipped; only
-    evaluate failed on it later."""
+    evaluate failed on it later. One whose weights were changed (it loads) was reused as the model."""
     cfg = compose_cfg(*FAST, "model=bc", stage="train")
     write_processed_like(cfg)
     first = train.run(cfg, NullTracker())
@@ -55,6 +55,10 @@ def test_a_best_pt_that_cannot_be_loaded_is_trained_again_not_reused(compose_cfg
     data = best.read_bytes()
     if damage == "unmarked":  # a torch file, but not one of ours
         torch.save({"policy": reference["policy"]}, best)
+    elif damage == "weights changed":  # a guidepipe checkpoint, not the one this training wrote
+        torch.save(
+            {**reference, "policy": {k: torch.zeros_like(v) for k, v in reference["policy"].items()}}, best
+        )
     else:
         best.write_bytes(data[: len(data) // 2] if damage == "truncated" else b"not a checkpoint")
     capsys.readouterr()
