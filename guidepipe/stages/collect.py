@@ -29,7 +29,7 @@ from rich.progress import Progress
 from guidepipe.config import env_params, no_map_error
 from guidepipe.data import keys, schema
 from guidepipe.data.importer import find_games, import_recordings, input_hash
-from guidepipe.data.raw import read_manifest, write_raw
+from guidepipe.data.raw import content_hash, read_manifest, write_raw
 from guidepipe.env.core import reset, step_with_human
 from guidepipe.env.human import human_policy
 from guidepipe.env.maps import Maps, NoSolvableMapError, sample_maps, sample_mixed_maps
@@ -172,8 +172,16 @@ def existing(cfg: DictConfig, target, fp: dict) -> dict | None:
     same = manifest.get("config_hash") == fp["config_hash"] and manifest.get("input_hash") == fp.get(
         "input_hash"
     )
-    if same:
+    if same and _files_as_written(target, manifest):
         return manifest
+    if same:  # games this config makes again; what was there is kept, as another tool may have written it
+        kept = _set_aside(target, "changed")
+        print(
+            f"note: {target}'s parquet files are missing or do not match the content hash in its manifest "
+            f"(changed after writing); collecting it again. The changed data is kept at {kept} (delete it "
+            "when it is not needed)."
+        )
+        return None
     old = manifest.get("config", {})
     if older_simulator(old, fp["config"]):  # derived data, made again (as train does with old checkpoints)
         kept = _set_aside(target, f"simulator-{old.get('simulator', 1)}")
@@ -189,6 +197,13 @@ def existing(cfg: DictConfig, target, fp: dict) -> dict | None:
         f"overwritten: run with collect.name={cfg.collect.name}-{_suffix(fp)} to keep both, or delete "
         f"{target} to replace it."
     )
+
+
+def _files_as_written(target: Path, manifest: dict) -> bool:
+    try:
+        return content_hash(target) == manifest.get("content_hash")
+    except OSError:  # a parquet file is gone
+        return False
 
 
 def _set_aside(target: Path, label: str) -> Path:

@@ -113,6 +113,27 @@ def test_scripted_data_of_an_older_simulator_is_collected_again(compose_cfg, tmp
         collect.run(compose_cfg(*SMALL), NullTracker())
 
 
+def test_raw_data_changed_since_written_is_collected_again_and_kept(compose_cfg, tmp_path, capsys):
+    """collect said "up to date" for parquet files edited after writing; preprocess then refused them."""
+    import pandas as pd
+
+    collect.run(compose_cfg(*SMALL), NullTracker())
+    target = tmp_path / "data/raw/scripted"
+    good = (target / "frames.parquet").read_bytes()
+    frames = pd.read_parquet(target / "frames.parquet")
+    frames.loc[3, "robot_action"] = (frames.loc[3, "robot_action"] + 1) % 5
+    frames.to_parquet(target / "frames.parquet", index=False)
+    edited = (target / "frames.parquet").read_bytes()
+    capsys.readouterr()
+    again = collect.run(compose_cfg(*SMALL), NullTracker())
+    out = capsys.readouterr().out
+    assert not again["reused"] and "up to date" not in out and "changed after writing" in out
+    kept = tmp_path / "data/raw/scripted.changed"
+    assert f"kept at {kept}" in out and (kept / "frames.parquet").read_bytes() == edited
+    assert (target / "frames.parquet").read_bytes() == good  # the same games, played again
+    assert read_raw(target).content_hash and collect.run(compose_cfg(*SMALL), NullTracker())["reused"]
+
+
 def test_preprocess_of_data_collected_otherwise_names_a_command_with_one_collect_name(compose_cfg):
     collect.run(compose_cfg(*SMALL, "collect.name=mine"), NullTracker())
     cfg = compose_cfg(*SMALL, "collect.name=mine", "collect.seed=6", stage="preprocess")
