@@ -145,6 +145,28 @@ def raw_config(cfg: DictConfig) -> dict:
     return config
 
 
+# What an import reads of its config: the folder, the count, and the geometry and rewards its checks and
+# reward column use; the rest of collect/collect_env (seed, obstacle sizes, step limits) is the scripted games'.
+IMPORT_READS = {
+    "collect": ("source", "name", "path", "games"),
+    "collect_env": ("width", "height", "radius", "step_size", "leash", "goal_radius", "rewards"),
+}
+
+
+def game_settings(config: dict) -> dict:
+    """The part of a raw config that decides the games written. The discount (collect_env.gamma) is
+    applied by preprocess, and scripted games end at collect.max_steps, not collect_env.max_steps, so
+    data collected with other values of those is the same data: preprocess and train take their own
+    values without a new collection."""
+    if (config.get("collect") or {}).get("source") == "import":
+        return {
+            s: {k: v for k, v in (config.get(s) or {}).items() if k in keys}
+            for s, keys in IMPORT_READS.items()
+        }
+    env = {k: v for k, v in (config.get("collect_env") or {}).items() if k not in ("gamma", "max_steps")}
+    return {**config, "collect_env": env}
+
+
 def older_simulator(made: dict, wanted: dict) -> bool:
     """Whether raw data of config ``made`` is ``wanted``'s settings played by an older simulator (data
     without the key predates it: version 1). A newer one's data is not ours to overwrite."""
@@ -169,8 +191,15 @@ def existing(cfg: DictConfig, target, fp: dict) -> dict | None:
     if not target.is_dir():
         return None
     manifest = read_manifest(target)
-    same = manifest.get("config_hash") == fp["config_hash"] and manifest.get("input_hash") == fp.get(
-        "input_hash"
+    made = manifest.get("config", {})
+    same_config = manifest.get("config_hash") in (
+        fp["config_hash"],
+        keys.digest(made),
+    )  # a hash of its config
+    same = (
+        same_config
+        and game_settings(made) == game_settings(fp["config"])
+        and manifest.get("input_hash") == fp.get("input_hash")
     )
     if same and _files_as_written(target, manifest):
         return manifest
@@ -182,7 +211,7 @@ def existing(cfg: DictConfig, target, fp: dict) -> dict | None:
             "when it is not needed)."
         )
         return None
-    old = manifest.get("config", {})
+    old = made
     if older_simulator(old, fp["config"]):  # derived data, made again (as train does with old checkpoints)
         kept = _set_aside(target, f"simulator-{old.get('simulator', 1)}")
         print(
@@ -191,7 +220,9 @@ def existing(cfg: DictConfig, target, fp: dict) -> dict | None:
             "not needed)."
         )
         return None
-    change = keys.describe_changes(old, fp["config"]) or "the input files changed"
+    change = (
+        keys.describe_changes(game_settings(old), game_settings(fp["config"])) or "the input files changed"
+    )
     raise GuidepipeError(
         f"{target} already holds a dataset made with a different config ({change}). It is kept, not "
         f"overwritten: run with collect.name={cfg.collect.name}-{_suffix(fp)} to keep both, or delete "
@@ -263,7 +294,7 @@ def run(cfg: DictConfig, tracker: Tracker) -> dict:
     fp = fingerprint(cfg)
     found = existing(cfg, target, fp)
     if found is not None:
-        console.print(f"collect: {target} is up to date (config hash {fp['config_hash']}); nothing to do.")
+        console.print(f"collect: {target} is up to date (config hash {found['config_hash']}); nothing to do.")
         return {"path": str(target), "reused": True, "counts": found.get("counts", {})}
     start = time.perf_counter()
     tags = {

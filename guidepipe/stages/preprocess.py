@@ -31,7 +31,7 @@ from guidepipe.data.transitions import build_transitions
 from guidepipe.errors import GuidepipeError
 from guidepipe.progress import bars_shown
 from guidepipe.representations.history import past_from_frames
-from guidepipe.stages.collect import older_simulator, raw_config, raw_sections
+from guidepipe.stages.collect import game_settings, older_simulator, raw_config, raw_sections
 from guidepipe.tracking import Tracker
 
 SUMMARY = "remove idle frames, build world/egocentric/pixel/lidar features, split -> data/processed/"
@@ -43,13 +43,16 @@ def load_raw(cfg: DictConfig) -> RawDataset:
     make = keys.command("collect", cfg, raw_sections(cfg))
     raw = read_raw(keys.raw_dir(cfg), missing_hint=f"Make it with `{make}`.")
     config, made = raw_config(cfg), raw.manifest.get("config", {})
-    if raw.manifest.get("config_hash") != keys.digest(config):
+    stored = raw.manifest.get("config_hash")
+    if stored != keys.digest(config) and not (
+        stored == keys.digest(made) and game_settings(made) == game_settings(config)
+    ):  # data of other settings that make the same games (collect_env.gamma) is this config's data
         if older_simulator(made, config):
             raise GuidepipeError(
                 f"{raw.path} was played by an older simulator (version {made.get('simulator', 1)}); run "
                 f"`{make}` first: it collects the same games again with this one."
             )
-        change = keys.describe_changes(made, config)
+        change = keys.describe_changes(game_settings(made), game_settings(config))
         if not change:  # the config written is this one: its hash is what is wrong (another tool wrote it)
             raise GuidepipeError(
                 f"{raw.path}/manifest.json: its config is this one, but its config_hash "

@@ -91,6 +91,21 @@ def test_rerun_reuses_and_a_changed_config_is_refused(compose_cfg, tmp_path):
         preprocess.run(compose_cfg(*SMALL, "collect_human.epsilon=0.3", stage="preprocess"), NullTracker())
 
 
+def test_another_discount_or_env_step_limit_uses_the_same_games(compose_cfg, tmp_path):
+    """collect_env.gamma (preprocess discounts the returns) and collect_env.max_steps (scripted games end at
+    collect.max_steps) were part of the games' identity: preprocess with another gamma was refused with
+    "collect this one under its own name", which would have played the same games again."""
+    first = collect.run(compose_cfg(*SMALL), NullTracker())
+    assert collect.run(compose_cfg(*SMALL, "collect_env.gamma=0.9"), NullTracker())["reused"]
+    assert collect.run(compose_cfg(*SMALL, "collect_env.max_steps=301"), NullTracker())["reused"]
+    cfg = compose_cfg(*SMALL, "repr=world", "collect_env.gamma=0.9", stage="preprocess")
+    preprocess.run(cfg, NullTracker())
+    ds = load_processed(cfg)
+    assert ds.meta["gamma"] == 0.9 and ds.meta["source"]["path"] == first["path"]
+    default = compose_cfg(*SMALL, "repr=world", stage="preprocess")
+    assert keys.processed_dir(default) != keys.processed_dir(cfg)  # the returns differ: features of their own
+
+
 def test_scripted_data_of_an_older_simulator_is_collected_again(compose_cfg, tmp_path, monkeypatch, capsys):
     collect.run(compose_cfg(*SMALL), NullTracker())
     monkeypatch.setattr(collect, "SIMULATOR_VERSION", collect.SIMULATOR_VERSION + 1)  # the rules changed

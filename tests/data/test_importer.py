@@ -531,3 +531,19 @@ def test_another_spelling_of_the_recordings_folder_is_the_same_dataset(games, co
         "collect=import", f"collect.path={games}/", "collect.name=outside", stage="preprocess"
     )
     assert keys.sections(outside, ("collect",))["collect"]["path"] == str(games)
+
+
+def test_settings_an_import_does_not_read_reuse_it(games, compose_cfg, capsys):
+    """collect.seed, collect_env.max_steps or the obstacle sizes, which no recorded game depends on,
+    made `collect` refuse the dataset as "made with a different config"."""
+    base = ("collect=import", f"collect.path={games}")
+    collect.run(compose_cfg(*base), NullTracker())
+    for unread in (
+        "collect.seed=5",
+        "collect_env.max_steps=301",
+        "collect_env.obstacle_min=20",
+        "collect.max_steps=9",
+    ):
+        assert collect.run(compose_cfg(*base, unread), NullTracker())["reused"], unread
+    with pytest.raises(GuidepipeError, match=r"collect_env.leash: 50.0 -> 60.0"):  # read: refused as before
+        collect.run(compose_cfg(*base, "collect_env.leash=60"), NullTracker())
