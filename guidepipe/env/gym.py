@@ -17,7 +17,7 @@ so a trained policy can be played in the env; ``dataset=data/processed/<dir>`` l
 processed dataset's features (for a policy trained on its obs.npy by other code). The observation Box is the features' range over the
 env's states on the maps it draws (``Representation.bounds``): lidar rays in [0, 1], world positions
 in [0, 1] but for a step past the border, pixels 0..255, the route hint within the map's size in
-leashes; a map given to ``reset`` with obstacles off the map can leave it.
+leashes; a map given to ``reset`` that no draw could give is refused (``maps.map_problem``).
 This module and ``gym_vector.py`` are the shell around the pure simulator: the only files of ``env/``
 that import gymnasium or other parts of the package (lazily, so the simulator stays import-light).
 """
@@ -40,6 +40,8 @@ PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
     "recordings": {"goal_radius": 12.5, "n_obstacles": 6},
 }
+# What conf/repr/*.yaml set beyond guidepipe.representations.base.Options' defaults (the same test checks).
+REPR_PRESETS: dict[str, dict[str, Any]] = {"lidar": {"route": True}}
 INFO_KEYS = ("success", "human_collision", "robot_bumped", "dragged", "human_held")
 
 
@@ -59,8 +61,36 @@ def make_params(env: str = "paper", **overrides: Any) -> EnvParams:
     values = {**PRESETS[env], **overrides}
     for name, cls in (("human", HumanParams), ("rewards", RewardWeights)):
         if isinstance(values.get(name), dict):
+            fields_of = {f.name for f in fields(cls)}
+            unknown = sorted(set(values[name]) - fields_of)
+            if unknown:
+                raise ConfigError(
+                    f"GuideLeashEnv: unknown {name} parameter(s) {unknown}; they are {sorted(fields_of)} "
+                    f"(guidepipe.env.params.{cls.__name__})."
+                )
             values[name] = cls(**values[name])
-    return replace(EnvParams(), **values)
+    params = replace(EnvParams(), **values)
+    human = asdict(params.human)
+    _check_values({"env": {k: v for k, v in asdict(params).items() if k != "human"}, "human": human})
+    return params
+
+
+def _check_values(sections: dict) -> None:
+    """The CLI's range rules (guidepipe/validation.py) for the values given to the env, so that
+    ``leash=-5`` or ``human={"epsilon": 1.5}`` is refused here as ``env.leash=-5`` is there."""
+    from omegaconf import OmegaConf
+
+    from guidepipe.errors import ConfigError
+    from guidepipe.rules import violations
+    from guidepipe.validation import RULES
+
+    rules = tuple(r for r in RULES if r.key.split(".")[0] in sections and r.when is None)
+    found = violations(OmegaConf.create(sections), rules)
+    if found:
+        shown = "; ".join(found).replace("env.", "")  # the env's parameters are keywords here
+        raise ConfigError(
+            f"GuideLeashEnv: {shown}. Pass values in these ranges (the CLI's rules, guidepipe/validation.py)."
+        )
 
 
 def _representation(
@@ -104,7 +134,9 @@ def _representation(
         )
     name = name or "world"
     defaults = {**asdict(Options()), **_preset_options(name)}
-    return build({**defaults, **(options or {}), "name": name, "history": history}, params)
+    chosen = {**defaults, **(options or {}), "name": name, "history": history}
+    _check_values({"repr": chosen})
+    return build(chosen, params)
 
 
 def _dataset_representation(dataset, params: EnvParams):
@@ -131,14 +163,15 @@ def _dataset_representation(dataset, params: EnvParams):
 
 def _preset_options(name: str) -> dict:
     """The options ``conf/repr/<name>.yaml`` sets (lidar: the route hint on), so ``repr="lidar"`` gives
-    the pipeline's lidar features; none when conf/ is not beside the package (a wheel install)."""
+    the pipeline's lidar features; ``REPR_PRESETS`` when conf/ is not beside the package (a wheel
+    install), which gave the paper's lidar without the hint, 4 features fewer than checkpoints expect."""
     from omegaconf import OmegaConf
 
     from guidepipe.cli import conf_dir
 
     path = conf_dir() / "repr" / f"{name}.yaml"
     if not path.is_file():
-        return {}
+        return dict(REPR_PRESETS.get(name, {}))
     preset = OmegaConf.to_container(OmegaConf.load(path))
     return {k: v for k, v in preset.items() if k not in ("name", "history")}
 
@@ -200,6 +233,12 @@ class GuideLeashEnv(gymnasium.Env):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode={render_mode!r}; supported: {self.metadata['render_modes']}")
         self.params = make_params(env, **overrides)
+        if n_obstacles is not None and (
+            isinstance(n_obstacles, bool) or not isinstance(n_obstacles, int | np.integer) or n_obstacles < 0
+        ):
+            from guidepipe.errors import ConfigError
+
+            raise ConfigError(f"GuideLeashEnv: n_obstacles={n_obstacles!r}; it must be an integer >= 0.")
         self.n_obstacles = self.params.n_obstacles if n_obstacles is None else int(n_obstacles)
         self.render_mode = render_mode
         self.representation = _representation(repr, self.params, history, repr_options, checkpoint, dataset)
@@ -247,7 +286,12 @@ class GuideLeashEnv(gymnasium.Env):
                 "GuideLeashEnv.step() called after the game ended (terminated or truncated); call reset() "
                 "for a new game."
             )
-        action = np.array([np.asarray(action).item()], dtype=np.int64)  # an int, or a policy's (1,) array
+        given = np.asarray(action)  # an int, or a policy's (1,) array
+        if given.size != 1 or not np.issubdtype(given.dtype, np.integer):  # 1.7 or "1" played action 1
+            raise ValueError(
+                f"action {action!r} is not one integer of Discrete({N_ACTIONS}) (0..{N_ACTIONS - 1})."
+            )
+        action = given.reshape(1).astype(np.int64)
         if not 0 <= action[0] < N_ACTIONS:
             raise ValueError(f"action {int(action[0])} is outside Discrete({N_ACTIONS}).")
         self.past.push(self.state)  # the state this step leaves is the newest past
@@ -264,12 +308,22 @@ class GuideLeashEnv(gymnasium.Env):
         return render(self.params, self.state, index=0)
 
     def _obs(self) -> np.ndarray:
-        return self.features(self.state)[0]
+        return self.features_with(self.state, self.past)[0]
 
     def features(self, state: State) -> np.ndarray:
-        """The observations of every game of ``state`` (with the motion history this env keeps)."""
-        past = self.past.get(state) if self.past.history else None
-        return np.asarray(self.representation(state, past), dtype=self.observation_space.dtype)
+        """The observations of every game of ``state``: for the env's own state with the motion history
+        it keeps; any other state is seen as at a game's start (its positions as its past), and the
+        env's history is left as it was."""
+        from guidepipe.representations.history import PastPositions
+
+        return self.features_with(
+            state, self.past if state is self.state else PastPositions(self.past.history)
+        )
+
+    def features_with(self, state: State, past) -> np.ndarray:
+        """The observations of ``state`` with the motion history ``past`` (a PastPositions) holds."""
+        recent = past.get(state) if past.history else None
+        return np.asarray(self.representation(state, recent), dtype=self.observation_space.dtype)
 
     def _info(self, info: dict) -> dict:
         out = {key: bool(info[key][0]) if key in info else False for key in INFO_KEYS}

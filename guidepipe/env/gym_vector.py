@@ -83,7 +83,7 @@ class GuideLeashVectorEnv(gymnasium.vector.VectorEnv):
         return tuple(render(self.single.params, self.state, index=i) for i in range(self.num_envs))
 
     def _obs(self) -> np.ndarray:
-        return self.single.features(self.state)
+        return self.single.features_with(self.state, self.single.past)
 
     def _info(self, info: dict) -> dict:
         n = self.num_envs

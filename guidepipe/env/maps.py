@@ -85,8 +85,10 @@ def is_solvable(params: EnvParams, start: np.ndarray, goal: np.ndarray, obstacle
 
 
 def map_problem(params: EnvParams, start: np.ndarray, goal: np.ndarray, obstacles: np.ndarray) -> str | None:
-    """What makes a given map unplayable under ``params`` (words), or None: the rules ``sample_map``
-    draws by (a free start on the map, a goal on the map farther than ``goal_radius``, a free path)."""
+    """What makes a given map one ``sample_map`` could not draw under ``params`` (words), or None: its
+    rules (obstacles on the map with whole-unit sides in ``obstacle_sides``, a free start and a free
+    goal farther apart than ``goal_radius``, a free path). The observation spaces are the features'
+    range over such maps."""
     if start.shape != (2,) or goal.shape != (2,) or obstacles.ndim != 2 or obstacles.shape[1] != 4:
         return (
             f"start and goal must be (x, y) pairs and obstacles (K, 4) rows of x, y, w, h; got shapes "
@@ -94,10 +96,22 @@ def map_problem(params: EnvParams, start: np.ndarray, goal: np.ndarray, obstacle
         )
     if not np.isfinite(np.concatenate([start, goal, obstacles.ravel()])).all():
         return "the map holds a value that is not a finite number"
+    low, high = obstacle_sides(params)
+    for rect in obstacles.tolist():
+        x, y, w, h = rect
+        if not (low <= w <= high and low <= h <= high):
+            return (
+                f"the obstacle {rect} has sides outside {low}..{high} (obstacle_min / obstacle_max; "
+                "pass those to the env for other sizes)"
+            )
+        if x < 0 or y < 0 or x + w > params.width or y + h > params.height:
+            return f"the obstacle {rect} is not inside the {params.width:g}x{params.height:g} map"
     if not free_lattice(params, start[:1], start[1:], obstacles)[0, 0]:
         return f"the start {start.tolist()} puts the players' discs inside an obstacle or off the map"
     if not (0 <= goal[0] <= params.width and 0 <= goal[1] <= params.height):
         return f"the goal {goal.tolist()} is off the {params.width:g}x{params.height:g} map"
+    if not free_lattice(params, goal[:1], goal[1:], obstacles)[0, 0]:
+        return f"the goal {goal.tolist()} puts the human's disc inside an obstacle or off the map"
     if np.hypot(*(goal - start)) <= params.goal_radius:
         return f"the start is within the goal radius ({params.goal_radius:g}) of the goal, so the game is won at once"
     if not is_solvable(params, start, goal, obstacles):

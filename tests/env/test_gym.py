@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import asdict, replace
 from pathlib import Path
 
@@ -51,6 +52,90 @@ def test_presets_mirror_conf_env(name):
     for key, value in yaml.items():
         if key != "name":
             assert params[key] == value, key
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_repr_presets_in_code_mirror_conf_repr(name, monkeypatch, tmp_path):
+    """Without conf/ beside the package (a wheel install) repr="lidar" lost its route hint: 1082
+    features, not the 1086 the pipeline's checkpoints take."""
+    from guidepipe.env.gym import _preset_options
+    from guidepipe.representations.base import Options
+
+    yaml = OmegaConf.to_container(OmegaConf.load(CONF / "repr" / f"{name}.yaml"))
+    defaults = asdict(Options())
+    from_conf = {k: v for k, v in yaml.items() if k not in ("name", "history") and v != defaults[k]}
+    monkeypatch.setenv("GUIDEPIPE_CONF", str(tmp_path / "no-conf"))
+    assert _preset_options(name) == from_conf
+    if name == "lidar":
+        assert GuideLeashEnv(repr="lidar").observation_space.shape == (1086,)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "named"),
+    [
+        ({"leash": -5}, "leash=-5 is out of range"),
+        ({"max_steps": 0}, "max_steps=0 is out of range"),
+        ({"human": {"epsilon": 1.5}}, "human.epsilon=1.5 is out of range"),
+        ({"human": {"follow_steps": -2}}, "human.follow_steps=-2"),
+        ({"gamma": 2}, "gamma=2 is out of range"),
+        ({"step_size": 0}, "step_size=0 is out of range"),
+        ({"obstacle_min": 200}, "obstacle_max=100.0 is out of range"),
+        ({"repr_options": {"n_rays": 2.5}}, "repr.n_rays=2.5 is out of range"),
+        ({"n_obstacles": -1}, "n_obstacles=-1"),
+        ({"human": {"eps": 0.2}}, "unknown human parameter(s) ['eps']"),
+        ({"rewards": {"bogus": 1}}, "unknown rewards parameter(s) ['bogus']"),
+    ],
+)
+def test_values_the_cli_refuses_are_refused_by_the_env_too(kwargs, named):
+    """They were played (a leash of -5: a robot that never moves), or failed inside numpy or gymnasium."""
+    with pytest.raises(ConfigError) as err:
+        gymnasium.make(ENV_ID, **kwargs).reset(seed=0)
+    assert named in str(err.value) and str(err.value).startswith("GuideLeashEnv: ")
+
+
+@pytest.mark.parametrize("action", [1.7, "1", True, np.array([1, 2])])
+def test_an_action_that_is_not_one_integer_is_refused(action):
+    env = GuideLeashEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="is not one integer of Discrete"):
+        env.step(action)
+    env.step(np.int64(1))  # numpy integers and a policy's (1,) array are actions
+    env.step(np.array([2]))
+
+
+@pytest.mark.parametrize(
+    ("game", "named"),
+    [
+        (((100, 100), (300, 100), [[150, 0, 20, 250]]), "sides outside 30..100"),
+        (((100, 100), (300, 150), [[200, 130, 5, 5]]), "sides outside 30..100"),
+        (((100, 100), (300, 150), [[380, 130, 40, 40]]), "is not inside the 400x300 map"),
+        (
+            ((100, 100), (300, 150), [[280, 130, 40, 40]]),
+            "the goal [300.0, 150.0] puts the human's disc inside",
+        ),
+    ],
+)
+def test_a_given_map_no_draw_could_give_is_refused(game, named):
+    """Such maps were played, and the world features left the observation Box (0.833 > 0.333)."""
+    env = GuideLeashEnv(repr="world")
+    with pytest.raises(ValueError, match=re.escape(named)):
+        env.reset(seed=0, options={"map": game})
+
+
+def test_features_of_another_state_leave_the_envs_history_alone():
+    """features(state) of a batch of another size reset the env's own motion history."""
+    kwargs = {"repr": "world", "history": 3, "human": {"epsilon": 0.0}}
+    game = ((100, 100), (300, 150), [[200, 30, 40, 40]])
+    plain, probed = GuideLeashEnv(**kwargs), GuideLeashEnv(**kwargs)
+    for env in (plain, probed):
+        env.reset(seed=0, options={"map": game})
+    other = GuideLeashEnv(**kwargs)
+    other.reset(seed=1)
+    for t in range(12):
+        if t == 5:
+            probed.features(other.unwrapped.state)
+        a, b = plain.step(t % 4)[0], probed.step(t % 4)[0]
+        assert np.array_equal(a, b), t
 
 
 def test_overrides_reach_the_simulator():

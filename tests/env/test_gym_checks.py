@@ -30,7 +30,7 @@ def test_a_step_after_the_game_ended_is_refused():
         ([-3, 100], [300, 200], OBSTACLE, "inside an obstacle or off the map"),
         ([100, 100], [120, 110], OBSTACLE, "within the goal radius"),
         ([100, 100], [450, 200], OBSTACLE, "off the 400x300 map"),
-        ([20, 20], [300, 200], [[0, 40, 400, 20]], "no free path"),
+        ([20, 20], [300, 200], [[100 * k, 40, 100, 30] for k in range(4)], "no free path"),  # a wall
         ([100, 100], [300, 200], [[150, 50, 40]], "shapes"),
         ([100, 100], [300, np.nan], OBSTACLE, "not a finite number"),
     ],
@@ -54,7 +54,7 @@ def test_more_obstacles_than_the_features_hold_is_refused_when_made(name):
         GuideLeashEnv(repr=name, n_obstacles=8)
     env = GuideLeashEnv(repr=name, n_obstacles=8, repr_options={"max_obstacles": 8})
     assert env.observation_space.contains(env.reset(seed=0)[0])
-    many = [[20 + 45 * k, 250, 10, 10] for k in range(7)]
+    many = [[20 + 50 * k, 250, 30, 30] for k in range(7)]
     with pytest.raises(ConfigError, match="give a map with at most that many obstacles"):
         GuideLeashEnv(repr=name).reset(seed=0, options={"map": ([100, 100], [300, 150], many)})
 
