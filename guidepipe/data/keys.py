@@ -41,9 +41,35 @@ def sections(cfg: DictConfig, names: tuple[str, ...]) -> dict[str, Any]:
     out = {name: OmegaConf.to_container(cfg[name], resolve=True) for name in names}
     if "collect" in out and out["collect"].get("source") == "import":
         out["collect"]["path"] = canonical_input(cfg, out["collect"]["path"])
+    importing = "collect" in out and out["collect"].get("source") == "import"
+    if "collect_human" in out and importing:  # recorded games have no human model; features use none
+        out["collect_human"] = _schema_defaults("collect_human")
     if "collect_human" in out:  # the human of the collected games plays on collect_env
         out["collect_human"] = resolved_human(out["collect_human"], cfg.collect_env.step_size)
+    if "repr" in out:
+        out["repr"] = _used_repr_options(out["repr"])
     return {HASHED_NAME.get(name, name): value for name, value in out.items()}
+
+
+def _schema_defaults(section: str) -> dict[str, Any]:
+    from guidepipe.config import GuidepipeConfig
+
+    return OmegaConf.to_container(OmegaConf.structured(GuidepipeConfig)[section], resolve=True)
+
+
+def _used_repr_options(options: dict) -> dict:
+    """The repr section with the options its representation does not read (``repr.n_rays`` of world
+    features) at their schema defaults, so they address nothing: setting one made the same features
+    and models again under new names. Defaults, not dropped, so addresses made before stay as they were."""
+    from guidepipe.representations import REGISTRY
+    from guidepipe.representations.base import OPTIONAL
+
+    name = options.get("name")
+    if name not in REGISTRY:
+        return options
+    read = {"name", *REGISTRY[name].uses, *OPTIONAL}
+    defaults = _schema_defaults("repr")
+    return {k: (v if k in read or k not in defaults else defaults[k]) for k, v in options.items()}
 
 
 def resolved_human(human: dict, step_size: float) -> dict:

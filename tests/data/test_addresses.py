@@ -1,0 +1,47 @@
+"""Addresses of processed data and models follow what changes them, and nothing else."""
+
+from __future__ import annotations
+
+import pytest
+
+from guidepipe.data import keys
+from guidepipe.stages.train import checkpoint_key
+
+IMPORT = ("collect=import", "collect.path=../shared/datasets/human-human-smallmap/raw", "collect.name=rec")
+
+
+def _addresses(compose_cfg, *overrides):
+    cfg = compose_cfg(*overrides, stage="train")
+    return keys.processed_dir(cfg).name, checkpoint_key(cfg)
+
+
+@pytest.mark.parametrize(
+    ("base", "unread"),
+    [
+        (("repr=world",), "repr.n_rays=90"),
+        (("repr=world",), "repr.pixel_width=50"),
+        (("repr=lidar",), "repr.max_obstacles=3"),
+        (("repr=pixel",), "repr.n_rays=10"),
+        (("repr=egocentric",), "repr.max_range=50"),
+        (IMPORT, "human@collect_human=noisy"),  # recorded games: no human model plays in them
+    ],
+)
+def test_a_setting_the_features_do_not_read_keeps_their_address(compose_cfg, base, unread):
+    """Each made the same features (byte for byte) and the same model again under new names."""
+    assert _addresses(compose_cfg, *base, unread) == _addresses(compose_cfg, *base)
+
+
+@pytest.mark.parametrize(
+    ("base", "read"),
+    [
+        (("repr=lidar",), "repr.n_rays=90"),
+        (("repr=world",), "repr.max_obstacles=8"),
+        (("repr=pixel",), "repr.pixel_width=50"),
+        (("repr=world",), "repr.route=true"),  # appended features, for every representation but pixel
+        ((), "human@collect_human=noisy"),  # scripted games: the human plays in them
+    ],
+)
+def test_a_setting_the_features_read_moves_their_address(compose_cfg, base, read):
+    processed, model = _addresses(compose_cfg, *base, read)
+    default_processed, default_model = _addresses(compose_cfg, *base)
+    assert processed != default_processed and model != default_model
