@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import re
+from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -71,17 +72,38 @@ def _env_rules(s: str) -> list[Rule]:
     ]
 
 
-def _human_rules(s: str) -> list[Rule]:
-    """``human`` (evaluation) and ``collect_human`` (collection) share the HumanConfig schema."""
+def _human_rules(s: str, env: str) -> list[Rule]:
+    """``human`` (evaluation, on ``env``) and ``collect_human`` (collection, on ``collect_env``) share
+    the HumanConfig schema."""
+
+    def leash(human) -> Any:
+        return OmegaConf.select(human._get_root(), f"{env}.leash", default=None)
+
     return [
         within(f"{s}.epsilon", 0, 1, "probability of a random action"),
         within(f"{s}.hesitate", 0, 1, "probability of ignoring a taut leash"),
         within(f"{s}.pull_away", 0, 1, "probability of stepping away from the pull"),
+        Rule(
+            f"{s}.pull_away",
+            lambda v, h: not (is_number(v, False) and is_number(h.hesitate, False)) or v + h.hesitate <= 1,
+            lambda h: (
+                f"at most 1 - {s}.hesitate ({h.hesitate}): one draw decides whether the human hesitates or "
+                "pulls away on a taut leash, so the two probabilities add up to at most 1"
+            ),
+        ),
         at_least(f"{s}.follow_steps", 0, integer=True),
         Rule(
             f"{s}.taut_margin",
             lambda v, _: v is None or (is_number(v, False) and v >= 0),
             "a number >= 0, or null for the env's step_size / 4",
+        ),
+        Rule(
+            f"{s}.taut_margin",
+            lambda v, h: not is_number(v, False) or not is_number(leash(h), False) or v < leash(h),
+            lambda h: (
+                f"shorter than {env}.leash ({leash(h)}): the leash is taut from leash - taut_margin, so a "
+                "margin of the leash or more leaves nothing to feel"
+            ),
         ),
     ]
 
@@ -90,8 +112,8 @@ RULES: tuple[Rule, ...] = (
     at_least("seed", 0, integer=True),
     *_env_rules("env"),
     *_env_rules("collect_env"),
-    *_human_rules("human"),
-    *_human_rules("collect_human"),
+    *_human_rules("human", "env"),
+    *_human_rules("collect_human", "collect_env"),
     Rule(
         "agent.agents",
         lambda v, _: len(v) > 0,

@@ -85,6 +85,8 @@ BAD = [
     ("human.taut_margin=-1", "human.taut_margin"),
     ("collect_human.epsilon=1.2", "collect_human.epsilon=1.2"),
     ("collect_human.taut_margin=-1", "collect_human.taut_margin"),
+    ("human.taut_margin=50", "shorter than env.leash (50.0)"),  # never taut: the baseline played 5%
+    ("collect_human.taut_margin=120", "shorter than collect_env.leash (50.0)"),
     ("agent.agents=[]", "agent.agents=[]"),  # evaluate failed with an IndexError traceback
     ("agent.temperature=0", "agent.temperature=0"),
     ("agent.plan.search=astar", "agent.plan.search=astar"),
@@ -346,3 +348,13 @@ def test_a_wrong_type_or_group_option_gets_no_key_hint_and_no_search_path():
         compose("train", ["repr=foo"])
     message = str(err.value)
     assert "egocentric lidar pixel world" in message and "search path" not in message
+
+
+def test_hesitating_and_pulling_away_add_up_to_at_most_one():
+    """hesitate=0.7 with pull_away=0.6 was accepted and pulled away 30% of the time, not 60%: one draw
+    decides both (guidepipe/env/human.py)."""
+    with pytest.raises(
+        ConfigError, match=r"human.pull_away=0.6 is out of range: it must be at most 1 - human.hesitate"
+    ):
+        compose("evaluate", ["human.hesitate=0.7", "human.pull_away=0.6"])
+    assert compose("evaluate", ["human.hesitate=0.4", "human.pull_away=0.6"]).human.pull_away == 0.6
