@@ -75,13 +75,17 @@ def collision_cause(
     params: EnvParams, before: State, human_action: np.ndarray, collided: np.ndarray
 ) -> np.ndarray:
     """(B,) int8 cause of each collision: a step the leash does not explain (the model's random
-    part), the rest of a follow run already under way, or the first step of a new pull."""
+    part), the rest of a follow run already under way, or the first step of a new pull, toward the
+    robot or, for a human that pulls away (``human.pull_away``), away from it (that step was counted
+    as random; a random step that happens to point away is counted as a pull there)."""
     cause = np.zeros(collided.shape, dtype=np.int8)
     rows = np.flatnonzero(collided)
     if rows.size:  # collisions are rare: most steps skip this
         explained = leash_move(params, before)[rows]
         following = before.follow_left[rows] > 0
-        cause[rows] = np.where(
-            human_action[rows] != explained, RANDOM_STEP, np.where(following, FOLLOW_RUN, PULL)
-        )
+        answers = human_action[rows] == explained
+        if params.human.pull_away > 0:
+            pulled = explained != STAY  # a taut leash's pull (explained is STAY when slack)
+            answers |= ~following & pulled & (human_action[rows] == np.take(OPPOSITE, explained))
+        cause[rows] = np.where(~answers, RANDOM_STEP, np.where(following, FOLLOW_RUN, PULL))
     return cause

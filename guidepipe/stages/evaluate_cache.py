@@ -18,7 +18,8 @@ from guidepipe.evaluation.agents import checkpoint_for
 from guidepipe.evaluation.seeds import split_seed, with_train_seed
 from guidepipe.stages.variants import split_name
 
-RESULTS_VERSION = 7  # 6: one header whoever played, results.json names its GIFs; 7: checksums.json
+# 6: one header whoever played, results.json names its GIFs; 7: checksums.json, pull-away collisions
+RESULTS_VERSION = 7
 CHECKSUMS = "checksums.json"  # sha256 of every other file of an entry, written last
 
 

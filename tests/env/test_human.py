@@ -177,6 +177,25 @@ def test_collision_causes_tell_random_steps_follow_runs_and_pulls_apart():
     np.testing.assert_array_equal(cause, [PULL, NO_COLLISION, NO_COLLISION, NO_COLLISION])
 
 
+def test_a_first_step_away_from_the_pull_is_a_pull_for_a_human_that_pulls_away():
+    """With human.pull_away it was counted as a random step, with epsilon 0 too."""
+    from guidepipe.env.human import PULL, RANDOM_STEP, collision_cause
+
+    # The human at x=100, an obstacle's right side 2 units past its disc on its left, the robot taut
+    # to its right: stepping LEFT is pulling away.
+    base = params()
+    state = core.reset(
+        np.full((1, 2), 100.0), np.full((1, 2), 390.0),
+        np.array([[[100.0 - base.radius - 1.0 - 40.0, 50.0, 40.0, 100.0]]]), np.ones((1, 1), dtype=bool),
+    )  # fmt: skip
+    state = replace(state, robot=np.array([[100.0 + base.leash, 100.0]]))
+    left = np.array([LEFT])
+    assert core.blocked(base, state.human + base.step_size * core.DIRECTIONS[left], state).all()
+    pulling = replace(base, human=replace(base.human, pull_away=0.3))
+    assert collision_cause(pulling, state, left, np.array([True]))[0] == PULL
+    assert collision_cause(base, state, left, np.array([True]))[0] == RANDOM_STEP  # no pulling away: random
+
+
 def test_a_rollout_counts_each_collision_once_with_its_cause():
     from guidepipe.agents.baseline import BaselineAgent
     from guidepipe.evaluation.rollout import make_suite, play
