@@ -44,11 +44,14 @@ def _evaluate(cfg: DictConfig, tracker, agents: list[str], out: Path) -> dict:
 
 def comparison_context(cfg: DictConfig) -> dict:
     """What a comparison row was measured on: rows measured on other data or games are dropped."""
+    from guidepipe.stages.evaluate import played_settings
+
     return {
         "dataset": keys.raw_dir(cfg).name,
         "collect_hash": collect.fingerprint(cfg)["config_hash"],
         "evaluate_seed": int(cfg.evaluate.seed),
         "games": int(cfg.evaluate.games),
+        "played_on": keys.digest(played_settings(cfg)),  # the env and human of the games: other games else
     }
 
 

@@ -298,6 +298,16 @@ def _learned_sources(agents: dict) -> dict:
     return {name: agent.source for name, agent in agents.items() if getattr(agent, "source", None)}
 
 
+def played_settings(cfg: DictConfig) -> dict:
+    """The env and human values the games were played with (their presets' names say only where they
+    started: `human.epsilon=0.4` is still `epsilon_follow`), the taut margin as the number it stands for."""
+    from guidepipe.data.keys import resolved_human
+
+    env = OmegaConf.to_container(cfg.env, resolve=True)
+    human = resolved_human(OmegaConf.to_container(cfg.human, resolve=True), cfg.env.step_size)
+    return {"env_settings": env, "human_settings": human}
+
+
 def _name_sources(path: Path, sources: dict) -> None:
     """Reused results name the checkpoints this run was given: the same bytes may lie elsewhere
     (``+agent.checkpoints.bc=`` a copy) and come from another run's data folder."""
@@ -316,6 +326,7 @@ def _write_results(
     payload = {
         "env": cfg.env.name,
         "human": cfg.human.name,
+        **played_settings(cfg),
         "games": int(cfg.evaluate.games),
         "seed": int(cfg.evaluate.seed),
         "learned_agents": sources,

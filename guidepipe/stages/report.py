@@ -71,6 +71,26 @@ def repr_label(representation: dict) -> str:
     return "+".join([name, *extras]) + (f" ({', '.join(changed)})" if changed else "")
 
 
+def _changed_from_preset(results: dict, key: str, group: str) -> str:
+    """`` (epsilon=0.4)``: the values the evaluation played with that differ from its preset's
+    (``conf/<group>/<name>.yaml`` over the schema's defaults); empty when none do or they are unknown."""
+    from guidepipe.cli import conf_dir
+    from guidepipe.config import GuidepipeConfig
+    from guidepipe.data.keys import resolved_human
+
+    played, path = results.get(f"{key}_settings"), conf_dir() / group / f"{results.get(key)}.yaml"
+    if not isinstance(played, dict) or not path.is_file():
+        return ""
+    preset = OmegaConf.to_container(
+        OmegaConf.merge(OmegaConf.structured(GuidepipeConfig)[key], OmegaConf.load(path)), resolve=True
+    )
+    if key == "human":
+        step = (results.get("env_settings") or {}).get("step_size", 2.0)
+        preset = resolved_human(preset, step)
+    changed = [f"{k}={v}" for k, v in played.items() if k in preset and preset[k] != v and k != "name"]
+    return f" ({', '.join(changed)})" if changed else ""
+
+
 def repr_settings(repr_cfg) -> dict:
     """The settings of the ``repr`` section that change the features (the representation's name,
     the options it uses and the appended features): what tells two representation rows apart."""
@@ -120,8 +140,10 @@ def _write_report(cfg: DictConfig, tmp: Path, results: dict, results_path: Path,
     sections += _training_sections(cfg, tmp, plots, results.get("learned_agents"))
     sections += _representation_sections(cfg)
     sections += _gif_sections(results, results_path.parent, tmp)
+    env = results["env"] + _changed_from_preset(results, "env", "env")
+    human = results["human"] + _changed_from_preset(results, "human", "human")
     intro = (
-        f"Evaluation: env `{results['env']}`, human model `{results['human']}`, {results['games']} games "
+        f"Evaluation: env `{env}`, human model `{human}`, {results['games']} games "
         f"per suite, suite seed {results['seed']}; every agent played the same games with the same human "
         f"noise. Success intervals are 95% Wilson intervals, paired differences (vs) 95% Newcombe intervals "
         f"for paired proportions. Source: `{results_path}`."

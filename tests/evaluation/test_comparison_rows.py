@@ -66,3 +66,14 @@ def test_a_seed_without_its_accuracy_is_left_out_not_a_crash():
     assert got["val_acc"] == 0.6 and got["val_acc_seeds"] == [0]
     none = comparison_row("lidar", settings(), "bc", {1: fits[1]}, {"0-obs": {"success_rate": 1}})
     assert none["val_acc"] is None and none["val_acc_seeds"] == []
+
+
+def test_games_against_another_human_or_env_are_another_context(compose_cfg):
+    """A world row played against human=noisy replaced the default human's world row, beside the
+    other reprs' default-human rows, in one table."""
+    from guidepipe.stages.all_stages import comparison_context
+
+    default = comparison_context(compose_cfg(stage="all"))
+    assert comparison_context(compose_cfg(stage="all")) == default
+    for other in ("human=noisy", "human.epsilon=0.3", "env.goal_radius=20"):
+        assert comparison_context(compose_cfg(other, stage="all")) != default, other

@@ -480,3 +480,24 @@ def test_a_comparison_row_without_validation_accuracy_shows_a_question_mark():
 
     assert _comparison_val_acc({"val_acc": None, "val_acc_seeds": [], "success": {}}) == "?"
     assert _comparison_val_acc({"val_acc": 0.625, "val_acc_seeds": [0, 1], "success": {}}) == "62.5 x 2 seeds"
+
+
+def test_results_and_report_say_which_human_values_were_played(compose_cfg, tmp_path):
+    """`human.epsilon=0.4` was reported as human model `epsilon_follow`, beside the paper's human."""
+    from guidepipe.stages import evaluate
+
+    plays = ("agent.agents=[baseline]", "evaluate.suites=[0]", "evaluate.games=4", "evaluate.gifs=0")
+    cfg = compose_cfg(*plays, "human.epsilon=0.4", "env.goal_radius=20", stage="evaluate")
+    out = evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "run")
+    results = json.loads((tmp_path / "run" / "results.json").read_text())
+    assert results["human_settings"]["epsilon"] == 0.4 and results["human_settings"]["taut_margin"] == 0.5
+    assert results["env_settings"]["goal_radius"] == 20
+    report.run(compose_cfg(f"report.results={out['run_dir']}", stage="report"), NullTracker())
+    text = (tmp_path / "outputs" / "report" / "report.md").read_text()
+    assert "env `paper (goal_radius=20.0)`, human model `epsilon_follow (epsilon=0.4)`" in text
+    evaluate.run(compose_cfg(*plays, stage="evaluate"), NullTracker(), out_dir=tmp_path / "plain")
+    report.run(compose_cfg(f"report.results={tmp_path / 'plain'}", stage="report"), NullTracker())
+    assert (
+        "env `paper`, human model `epsilon_follow`,"
+        in (tmp_path / "outputs" / "report" / "report.md").read_text()
+    )
