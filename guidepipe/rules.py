@@ -57,6 +57,13 @@ def above(key: str, low: float, what: str = "", integer: bool = False, **kw) -> 
     )
 
 
+def without_repeats(key: str, why: str) -> Rule:
+    """A list whose entries are all different (``why``: what one entry stands for)."""
+    return Rule(
+        key, lambda v, _: len(set(map(str, v))) == len(v), f"a list without repeats ({why})", choice=True
+    )
+
+
 def within(
     key: str, low: float, high: float, what: str = "", low_open: bool = False, high_open: bool = False
 ) -> Rule:

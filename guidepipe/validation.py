@@ -17,7 +17,17 @@ from omegaconf import DictConfig, OmegaConf
 
 from guidepipe.config import PLAN_SEARCHES
 from guidepipe.errors import ConfigError
-from guidepipe.rules import Rule, above, at_least, every_entry, is_number, one_of, violations, within
+from guidepipe.rules import (
+    Rule,
+    above,
+    at_least,
+    every_entry,
+    is_number,
+    one_of,
+    violations,
+    within,
+    without_repeats,
+)
 from guidepipe.stages.variants import split_name
 
 # guidepipe.representations.NAMES, written out: importing the package here would load numpy for --help
@@ -294,22 +304,16 @@ RULES: tuple[Rule, ...] = (
     ),
     at_least("evaluate.games", 1, "games per suite", integer=True),
     every_entry("evaluate.suites", 0, "obstacle counts, one suite each", non_empty=True),
-    Rule(
-        "evaluate.suites",
-        lambda v, _: len(set(v)) == len(v),
-        "a list without repeats (each obstacle count is one suite of evaluate.games games)",
-        choice=True,
-    ),
+    without_repeats("evaluate.suites", "each obstacle count is one suite of evaluate.games games"),
     at_least("evaluate.seed", 0, integer=True),
     at_least("evaluate.gifs", 0, integer=True),
     at_least("evaluate.workers", 0, "0: OMP_NUM_THREADS if set, else every core", integer=True),
     every_entry("evaluate.train_seeds", 0, "train.seed values; [] plays train.seed's checkpoint"),
-    Rule(
-        "evaluate.train_seeds",
-        lambda v, _: len(set(v)) == len(v),
-        "a list without repeats (each seed's checkpoint plays once)",
-        choice=True,
-    ),
+    without_repeats("evaluate.train_seeds", "each seed's checkpoint plays once"),
+    without_repeats("pipeline.reprs", "each representation is one row of the comparison"),
+    without_repeats("pipeline.models", "each model is trained once"),
+    without_repeats("pipeline.evaluate_agents", "each agent plays once"),
+    without_repeats("agent.agents", "each agent plays once"),
 )
 
 

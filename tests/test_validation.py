@@ -88,6 +88,9 @@ BAD = [
     ("human.taut_margin=50", "shorter than env.leash (50.0)"),  # never taut: the baseline played 5%
     ("collect_human.taut_margin=120", "shorter than collect_env.leash (50.0)"),
     ("agent.agents=[]", "agent.agents=[]"),  # evaluate failed with an IndexError traceback
+    ("agent.agents=[bc,bc]", "a list without repeats"),
+    ("pipeline.reprs=[world,world]", "a list without repeats"),  # the comparison had each row twice
+    ("pipeline.models=[bc,bc]", "a list without repeats"),
     ("agent.temperature=0", "agent.temperature=0"),
     ("agent.plan.search=astar", "agent.plan.search=astar"),
     ("agent.plan.hold=-1", "agent.plan.hold=-1"),
