@@ -17,6 +17,7 @@ from guidepipe.data.atomic import atomic_dir
 from guidepipe.data.keys import dataset_tags, source_tags
 from guidepipe.env.human import COLLISION_CAUSES
 from guidepipe.env.maps import NoSolvableMapError
+from guidepipe.errors import GuidepipeError
 from guidepipe.evaluation.agents import build_agents
 from guidepipe.evaluation.metrics import (
     PAIRED_COLUMNS,
@@ -51,6 +52,7 @@ RESULTS_COLUMNS = (*ROW_KEYS, "n_obstacles", *PAIRED_KEYS, *LOOKAHEAD_KEYS)
 def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
     params = env_params(cfg.env, cfg.human)
     agents = build_agents(cfg, params)
+    _check_obstacle_slots(agents, [int(k) for k in cfg.evaluate.suites])
     out = out_dir or run_dir(cfg, "evaluate")
     cache = cache_dir(cfg, agents)
     tags = {"stage": "evaluate", "env": cfg.env.name, "human": cfg.human.name}
@@ -296,6 +298,23 @@ def _vs(row: dict, other: str) -> str:
 def _learned_sources(agents: dict) -> dict:
     """Checkpoint and training dataset of every learned agent, so results say what was evaluated."""
     return {name: agent.source for name, agent in agents.items() if getattr(agent, "source", None)}
+
+
+def _check_obstacle_slots(agents: dict, suites: list[int]) -> None:
+    """World and egocentric checkpoints hold a fixed number of obstacle slots: refuse suites with
+    more, naming the agent (the features failed mid-play, naming repr.max_obstacles, which evaluate
+    does not apply to a checkpoint)."""
+    for name, agent in agents.items():
+        rep = getattr(getattr(agent, "agent", agent), "representation", None)  # a +plan agent wraps one
+        if rep is None or "max_obstacles" not in rep.uses or max(suites) <= rep.options.max_obstacles:
+            continue
+        slots = rep.options.max_obstacles
+        raise GuidepipeError(
+            f"agent '{name}' ({agent.source.get('checkpoint', '?')}) plays {rep.name} features with "
+            f"{slots} obstacle slots, and evaluate.suites={suites} has maps with {max(suites)} obstacles, "
+            f"which it cannot see. Play suites of at most {slots} obstacles, or train it with "
+            f"repr.max_obstacles={max(suites)} (preprocess makes those features)."
+        )
 
 
 def played_settings(cfg: DictConfig) -> dict:

@@ -229,3 +229,32 @@ def test_reused_results_name_the_checkpoint_this_run_was_given(compose_cfg, tmp_
     assert "reusing" in capsys.readouterr().out
     named = json.loads((tmp_path / "run2" / "results.json").read_text())["learned_agents"]["bc"]["checkpoint"]
     assert Path(named) == tmp_path / "copy" / "best.pt"
+
+
+def test_suites_with_more_obstacles_than_a_checkpoint_sees_name_the_agent(compose_cfg, tmp_path):
+    """The features failed mid-play with "set repr.max_obstacles", which evaluate does not apply to a
+    checkpoint, naming neither the agent nor the suite."""
+    import pytest
+    from algos.algos_data import write_processed_like
+
+    from guidepipe.errors import GuidepipeError
+    from guidepipe.stages import train
+
+    common = (
+        "repr=world",
+        "train.epochs=1",
+        "train.batch_size=64",
+        "train.progress=false",
+        "model.hidden=[16]",
+    )
+    trained = compose_cfg(*common, "model=bc", stage="train")
+    write_processed_like(trained)
+    best = train.run(trained, NullTracker())["checkpoint"]
+    cfg = compose_cfg(*common, "agent.agents=[baseline,bc]", "evaluate.suites=[0,8]", "evaluate.games=2",
+                      stage="evaluate")  # fmt: skip
+    with pytest.raises(
+        GuidepipeError, match=r"agent 'bc' \(.*best.pt\) plays world features with 6 obstacle slots"
+    ) as err:
+        evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "run")
+    assert "at most 6 obstacles" in str(err.value) and best in str(err.value)
+    assert not (tmp_path / "run").exists()
