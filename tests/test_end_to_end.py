@@ -19,8 +19,8 @@ def test_guidepipe_all_runs_end_to_end_and_reuses_its_outputs(tmp_path):
     args = ("all", "experiment=smoke", f"paths.root={tmp_path}", "collect.games=8", "evaluate.games=10")
     first = guidepipe(*args)
     assert first.returncode == 0, first.stderr[-3000:]
-    assert (tmp_path / "data" / "raw" / "scripted" / "manifest.json").exists()
-    assert list((tmp_path / "data" / "processed").glob("scripted-lidar-*/obs.npy"))
+    assert (tmp_path / "data" / "raw" / "scripted-smoke" / "manifest.json").exists()
+    assert list((tmp_path / "data" / "processed").glob("scripted-smoke-lidar-*/obs.npy"))
     assert len(list((tmp_path / "outputs" / "checkpoints").glob("*/best.pt"))) == 2
     report = (tmp_path / "outputs" / "report" / "report.md").read_text()
     assert "Table 1" in report and "n=10" in report
@@ -64,8 +64,8 @@ def test_guidepipe_all_runs_end_to_end_and_reuses_its_outputs(tmp_path):
     assert metrics["bc.1-obs.success_rate"] == pytest.approx(means["bc", "1-obs"]["success_rate"])
     for stage in ("evaluate", "report"):  # the data their learned agents were trained on, to filter by
         tags = client.search_runs([experiment.experiment_id], f"tags.stage = '{stage}'")[0].data.tags
-        assert tags["repr"] == "lidar" and tags["collect"] == "scripted", (stage, tags)
-        assert tags["dataset"].startswith("scripted-lidar-"), (stage, tags)
+        assert tags["repr"] == "lidar" and tags["collect"] == "scripted-smoke", (stage, tags)
+        assert tags["dataset"].startswith("scripted-smoke-lidar-"), (stage, tags)
 
     planned = guidepipe(
         "evaluate", "experiment=smoke", f"paths.root={tmp_path}", "collect.games=8", "evaluate.games=10",

@@ -2,6 +2,7 @@
 # The reduced but real pipeline behind CI's success-rate floors (tests/regression/).
 experiment_name: regression
 collect:
+  name: scripted-regression  # its own dataset: the default `scripted` (200 games) is another config
   games: 90  # on the default collection's maps (the recordings' 6-obstacle maps)
 train:
   epochs: 8

@@ -2,6 +2,7 @@
 # A tiny but real pipeline for tests and CI: few games, few epochs, small suites.
 experiment_name: smoke
 collect:
+  name: scripted-smoke  # its own dataset: the default `scripted` (200 games) is another config
   games: 12
 train:
   epochs: 3

@@ -30,7 +30,9 @@ def _write_floors(results: dict) -> None:
         }
         for key, r in sorted(results.items())
     }
-    FLOORS.write_text(json.dumps(floors, indent=2) + "\n")
+    tmp = FLOORS.with_name(f".{FLOORS.name}.tmp")
+    tmp.write_text(json.dumps(floors, indent=2) + "\n")
+    tmp.replace(FLOORS)  # a reader never sees half a file
 
 
 def test_success_rates_stay_above_their_floors(results):
@@ -46,7 +48,9 @@ def test_success_rates_stay_above_their_floors(results):
     assert not below, f"success rate below its floor (measured, floor): {below}"
 
 
-def test_the_floors_mean_something(results):
+def test_the_floors_mean_something():
+    """Reads the committed file only: taking the pipeline's fixture made a second pytest worker run
+    the whole reduced pipeline again (a module fixture is built once per worker)."""
     floors = json.loads(FLOORS.read_text())
     # The reference agents must be strong, or the floors would not catch a broken simulator.
     assert floors["baseline/0-obs"]["floor"] >= 0.85 and floors["oracle/1-obs"]["floor"] >= 0.85
