@@ -126,3 +126,17 @@ print(cfg.model.critic_width, "guidepipe.cli" in sys.modules)
     lines = result.stdout.split("\n")
     assert "refused: ConfigCompositionException" in lines  # typed: a width must be an int
     assert "256 False" in lines
+
+
+def test_a_repr_file_that_starts_from_lidar_keeps_its_route_hint(tmp_path, monkeypatch):
+    """The README's recipe for a variant of an option (a file of `name: lidar` alone dropped the hint)."""
+    import shutil
+
+    from guidepipe.cli import compose as guidepipe_compose
+    from guidepipe.cli import conf_dir
+
+    shutil.copytree(conf_dir(), tmp_path / "conf")
+    (tmp_path / "conf" / "repr" / "lidar_small.yaml").write_text("defaults: [lidar, _self_]\nn_rays: 36\n")
+    monkeypatch.setenv("GUIDEPIPE_CONF", str(tmp_path / "conf"))
+    r = guidepipe_compose("preprocess", ["repr=lidar_small"]).repr
+    assert (r.name, r.n_rays, r.route) == ("lidar", 36, True)
