@@ -122,6 +122,11 @@ def show_stage_help(stage: str, overrides: list[str]) -> None:
     print(f"guidepipe {stage}: {SUMMARIES[stage]}\n")
     sections = SECTIONS[stage] or [k for k in cfg if k != "stage"]
     print(OmegaConf.to_yaml({k: cfg[k] for k in sections}, resolve=False))
+    if stage == "evaluate":
+        print(
+            "(model, train, repr, preprocess, collect, collect_env, collect_human and seed pick the checkpoint each\n"
+            "learned agent name stands for, as `guidepipe train` addresses it: repeat train's overrides here.)\n"
+        )
     groups = group_options(sections)
     if groups:
         print("Config groups (pick one as group=option):")

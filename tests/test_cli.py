@@ -34,6 +34,8 @@ def test_stage_help_shows_its_config():
     assert "  human: epsilon_follow, hesitant, noisy, pulling" in result.stdout
     assert "  experiment: " in result.stdout and "recordings" in result.stdout.split("  experiment: ")[1]
     assert "  evaluate: default" not in result.stdout
+    # the sections that pick a learned agent's checkpoint, which evaluate reads too
+    assert "\nmodel:" in result.stdout and "\ntrain:" in result.stdout and "  model: afbc, bc" in result.stdout
 
 
 def test_stage_help_shows_every_section_its_output_depends_on():

@@ -13,6 +13,17 @@ SUMMARIES = {
 }
 STAGES = tuple(SUMMARIES)
 
+# The sections a checkpoint is addressed by (guidepipe.stages.train.TRAIN_SECTIONS, and the seed).
+CHECKPOINT_SECTIONS = [
+    "model",
+    "train",
+    "repr",
+    "preprocess",
+    "collect",
+    "collect_env",
+    "collect_human",
+    "seed",
+]
 # Config sections shown by `guidepipe STAGE --help`: every one its output depends on, and where it goes.
 SECTIONS = {
     "collect": ["collect", "collect_env", "collect_human", "seed", "paths"],
@@ -29,7 +40,8 @@ SECTIONS = {
         "tracking",
         "paths",
     ],
-    "evaluate": ["agent", "env", "human", "evaluate", "tracking", "paths"],
+    # and the train sections: they pick the checkpoint a learned agent's name (bc, afbc-256) stands for
+    "evaluate": ["agent", "env", "human", "evaluate", *CHECKPOINT_SECTIONS, "tracking", "paths"],
     "report": ["report", "tracking", "paths"],
     "all": None,
 }
