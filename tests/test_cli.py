@@ -35,7 +35,9 @@ def test_stage_help_shows_its_config():
     assert "  experiment: " in result.stdout and "recordings" in result.stdout.split("  experiment: ")[1]
     assert "  evaluate: default" not in result.stdout
     # the sections that pick a learned agent's checkpoint, which evaluate reads too
-    assert "\nmodel:" in result.stdout and "\ntrain:" in result.stdout and "  model: afbc, bc" in result.stdout
+    assert (
+        "\nmodel:" in result.stdout and "\ntrain:" in result.stdout and "  model: afbc, bc" in result.stdout
+    )
 
 
 def test_stage_help_shows_every_section_its_output_depends_on():

@@ -76,8 +76,10 @@ def shorter_run(cfg: DictConfig) -> Path | None:
 def _run_dir(cfg: DictConfig) -> Path:
     from hydra.core.hydra_config import HydraConfig
 
-    if not HydraConfig.initialized():
-        return Path(cfg.paths.root) / cfg.paths.outputs / "train" / checkpoint_key(cfg)
+    if not HydraConfig.initialized():  # from Python: outputs/train/<time>-<pid>/<key>, this run's own
+        from guidepipe.files import run_dir
+
+        return run_dir(cfg, "train") / checkpoint_key(cfg)
     out = Path(HydraConfig.get().runtime.output_dir)
     # `all` trains several models in one Hydra run: each gets its own folder there
     return out if cfg.get("stage") == "train" else out / f"train-{checkpoint_key(cfg)}"

@@ -109,7 +109,13 @@ def test_checkpoint_key_follows_what_changes_the_result(compose_cfg):
     key = train.checkpoint_key(base)
     assert key.startswith("afbc-w256-world-")
     assert train.checkpoint_key(_changed(base, **{"train.progress": True, "train.resume": True})) == key
-    for change in ({"model.critic_width": 128}, {"train.lr": 0.01}, {"collect.games": 7}, {"repr.n_rays": 9}):
+    assert train.checkpoint_key(_changed(base, **{"repr.n_rays": 9})) == key  # world features cast no rays
+    for change in (
+        {"model.critic_width": 128},
+        {"train.lr": 0.01},
+        {"collect.games": 7},
+        {"repr.max_obstacles": 9},
+    ):
         assert train.checkpoint_key(_changed(base, **change)) != key
     bc = _changed(base, **{"model.name": "bc", "model.filter": "none"})
     assert train.checkpoint_key(bc).startswith("bc-world-")
