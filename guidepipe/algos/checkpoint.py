@@ -61,11 +61,17 @@ def load_checkpoint(path: str | Path, device: str | torch.device = "cpu") -> dic
         raise _unreadable(path, err) from err
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
         raise GuidepipeError(f"{path} is not a guidepipe checkpoint (no '{FORMAT}' format marker).")
-    if ckpt.get("version") != VERSION:
+    version = ckpt.get("version")
+    if version != VERSION:
+        newer = isinstance(version, int) and version > VERSION
+        fix = (
+            "a newer guidepipe wrote it: upgrade guidepipe to play it"
+            if newer
+            else "train it again with `guidepipe train`"
+        )
         raise CheckpointVersionError(
-            f"checkpoint {path} has version {ckpt.get('version')}, this guidepipe reads version {VERSION}; "
-            "train it again with `guidepipe train`.",
-            ckpt.get("version"),
+            f"checkpoint {path} has version {version}, this guidepipe reads version {VERSION}; {fix}.",
+            version,
         )
     return ckpt
 

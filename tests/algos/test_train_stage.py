@@ -95,6 +95,9 @@ def test_a_best_pt_of_another_version_is_replaced_if_older_and_left_alone_if_new
         train.run(cfg, NullTracker())
     assert str(best) in str(err.value) and "paths.root" in str(err.value)
     assert best.read_bytes() == newer
+    with pytest.raises(GuidepipeError, match="a newer guidepipe wrote it: upgrade") as err:
+        load_checkpoint(best)  # as evaluate reads it: it said "train it again", which train refuses
+    assert "train it again" not in str(err.value)
 
 
 def _changed(cfg, **values):
