@@ -269,12 +269,20 @@ def _hydra_run(stage: str, overrides: list[str], multirun: bool, flags: tuple[st
 
 
 def main(argv: list[str] | None = None) -> None:
+    from guidepipe.quiet_stdout import QuietWhenClosed
+
+    stdout = sys.stdout
     try:
+        with contextlib.suppress(AttributeError, OSError):
+            stdout.fileno()  # a real stream (not a test's capture): quiet when its reader goes away
+            sys.stdout = QuietWhenClosed(stdout)
         _main(list(sys.argv[1:] if argv is None else argv))
     except BrokenPipeError:
         # the reader of our output went away (`guidepipe train --help | head`): not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         sys.exit(0)
+    finally:
+        sys.stdout = stdout
 
 
 # Stages that make or learn from the collected data: the env and human they read are collect_env and

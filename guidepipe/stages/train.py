@@ -95,7 +95,7 @@ def _skip(cfg: DictConfig, tracker, stable: Path) -> dict:
     summary = json.loads((stable / "summary.json").read_text()) if (stable / "summary.json").exists() else {}
     print(
         f"train: {stable / 'best.pt'} already holds this model trained on this data with this config; "
-        "skipping (train.force=true retrains, train.resume=true continues from last.pt)."
+        "skipping (train.force=true trains it afresh; more train.epochs with train.resume=true continue it)."
     )
     _log_reused(cfg, tracker, stable, summary)
     return {**summary, "checkpoint": str(stable / "best.pt"), "skipped": True}
