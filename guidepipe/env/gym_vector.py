@@ -48,7 +48,13 @@ class GuideLeashVectorEnv(gymnasium.vector.VectorEnv):
                 f"GuideLeashVectorEnv.reset takes no options ({sorted(options)}); to play given maps, use "
                 "GuideLeashEnv's reset(options={'map': ...}) one game at a time."
             )
-        super().reset(seed=seed)
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)):
+            raise ValueError(
+                f"GuideLeashVectorEnv.reset(seed={seed!r}): give one int, which seeds the maps and the human's "
+                "noise of all num_envs games (they share the batched simulator's generator); a seed per "
+                "game is not supported (gymnasium's SyncVectorEnv over GuideLeashEnv takes a list)."
+            )
+        super().reset(seed=None if seed is None else int(seed))
         self.state = _draw_maps(self.single.params, self.single.n_obstacles, self.np_random, self.num_envs)
         self.single.past.reset(self.state)
         self._restart[:] = False

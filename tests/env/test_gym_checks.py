@@ -67,3 +67,16 @@ def test_a_folder_that_is_no_processed_dataset_is_named_as_such(tmp_path):
         with pytest.raises(ConfigError, match="is not a processed dataset") as err:
             GuideLeashEnv(dataset=str(given))
         assert "Delete" not in str(err.value)
+
+
+def test_the_vector_env_takes_one_int_seed_and_says_so_for_a_list():
+    """A list of seeds failed inside gymnasium ("Seed must be a python integer")."""
+    import gymnasium
+    import numpy as np
+
+    envs = gymnasium.make_vec("guidepipe/GuideLeash-v0", num_envs=4, vectorization_mode="vector_entry_point")
+    with pytest.raises(ValueError, match="give one int, which seeds the maps"):
+        envs.reset(seed=[0, 1, 2, 3])
+    first, _ = envs.reset(seed=np.int64(3))
+    again, _ = envs.reset(seed=3)
+    assert np.array_equal(first, again)
