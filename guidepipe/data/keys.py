@@ -61,13 +61,12 @@ def _used_repr_options(options: dict) -> dict:
     """The repr section with the options its representation does not read (``repr.n_rays`` of world
     features) at their schema defaults, so they address nothing: setting one made the same features
     and models again under new names. Defaults, not dropped, so addresses made before stay as they were."""
-    from guidepipe.representations import REGISTRY
-    from guidepipe.representations.base import OPTIONAL
+    from guidepipe.representations import REGISTRY, options_read
 
     name = options.get("name")
     if name not in REGISTRY:
         return options
-    read = {"name", *REGISTRY[name].uses, *OPTIONAL}
+    read = {"name", *options_read(name, options)}
     defaults = _schema_defaults("repr")
     return {k: (v if k in read or k not in defaults else defaults[k]) for k, v in options.items()}
 

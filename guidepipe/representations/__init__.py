@@ -26,6 +26,17 @@ from guidepipe.representations.pixel import Pixel
 from guidepipe.representations.world import World
 
 REGISTRY: dict[str, type[Representation]] = {cls.name: cls for cls in (World, Egocentric, Pixel, Lidar)}
+
+
+def options_read(name: str, options: Any) -> tuple[str, ...]:
+    """The repr options that features of representation ``name`` depend on, given ``options`` (a
+    mapping): its own (``uses``), the appended-feature switches (``OPTIONAL``), and what an appended
+    feature reads (the human's clearance is measured up to ``max_range``)."""
+    own = REGISTRY[name].uses if name in REGISTRY else tuple(asdict(Options()))
+    appended = ("max_range",) if options.get("human_clearance") and "max_range" not in own else ()
+    return (*own, *appended, *OPTIONAL)
+
+
 NAMES = tuple(REGISTRY)
 # Geometry the live env must share with a rebuilt representation; the goal radius and the leash
 # may differ (a representation keeps the ones of the data it was trained on).
@@ -100,9 +111,10 @@ def _differences(meta_a: dict, meta_b: dict) -> list[str]:
             diffs.append(f"{key}: {meta_a.get(key)!r} vs {meta_b.get(key)!r}")
     if diffs and meta_a.get("name") != meta_b.get("name"):
         return diffs
-    uses = REGISTRY[meta_a["name"]].uses if meta_a.get("name") in REGISTRY else ()
-    for key in (*uses, *OPTIONAL):
-        a, b = meta_a.get("options", {}).get(key, 0), meta_b.get("options", {}).get(key, 0)
+    name, options_a, options_b = meta_a.get("name"), meta_a.get("options", {}), meta_b.get("options", {})
+    read = (*options_read(name, options_a), *options_read(name, options_b)) if name in REGISTRY else OPTIONAL
+    for key in dict.fromkeys(read):  # either side's (a clearance on one side reads max_range)
+        a, b = options_a.get(key, 0), options_b.get(key, 0)
         if a != b:
             diffs.append(f"options.{key}: {a!r} vs {b!r}")
     geom_a, geom_b = meta_a.get("geometry", {}), meta_b.get("geometry", {})

@@ -19,7 +19,7 @@ from guidepipe.data.keys import source_tags
 from guidepipe.report import tables
 from guidepipe.report.html import to_html
 from guidepipe.report.results_file import find_results
-from guidepipe.representations import REGISTRY
+from guidepipe.representations import REGISTRY, options_read
 from guidepipe.representations.base import OPTIONAL, Options
 
 
@@ -66,7 +66,7 @@ def repr_label(representation: dict) -> str:
         if on
     ]
     defaults = {f.name: f.default for f in fields(Options)}
-    uses = REGISTRY[name].uses if name in REGISTRY else ()
+    uses = [k for k in options_read(name, options) if k not in OPTIONAL] if name in REGISTRY else ()
     changed = [f"{k}={options[k]:g}" for k in uses if k in options and options[k] != defaults[k]]
     return "+".join([name, *extras]) + (f" ({', '.join(changed)})" if changed else "")
 
@@ -96,8 +96,7 @@ def repr_settings(repr_cfg) -> dict:
     the options it uses and the appended features): what tells two representation rows apart."""
     options = asdict(Options.from_cfg(repr_cfg))
     name = str(repr_cfg.name)
-    uses = REGISTRY[name].uses if name in REGISTRY else tuple(options)
-    return {"name": name, "options": {k: options[k] for k in (*uses, *OPTIONAL)}}
+    return {"name": name, "options": {k: options[k] for k in dict.fromkeys(options_read(name, options))}}
 
 
 def run(cfg: DictConfig, tracker) -> dict:

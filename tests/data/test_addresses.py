@@ -38,6 +38,8 @@ def test_a_setting_the_features_do_not_read_keeps_their_address(compose_cfg, bas
         (("repr=world",), "repr.max_obstacles=8"),
         (("repr=pixel",), "repr.pixel_width=50"),
         (("repr=world",), "repr.route=true"),  # appended features, for every representation but pixel
+        (("repr=world", "repr.human_clearance=true"), "repr.max_range=50"),  # the clearance's reach
+        (("repr=egocentric", "repr.human_clearance=true"), "repr.max_range=50"),
         ((), "human@collect_human=noisy"),  # scripted games: the human plays in them
     ],
 )
