@@ -200,13 +200,13 @@ def _choice(cfg: DictConfig, name: str, conf: Path) -> str:
     return guess if (conf / GROUP_OF[name] / f"{guess}.yaml").is_file() else DEFAULT_CHOICE[name]
 
 
-def _load_group(conf: Path, group: str, choice: str) -> dict:
+def load_group(conf: Path, group: str, choice: str) -> dict:
     """A group yaml as a dict, with the same-group defaults it lists merged in first."""
     node = OmegaConf.to_container(OmegaConf.load(conf / group / f"{choice}.yaml"))
     merged = OmegaConf.create({})
     for parent in node.pop("defaults", []):
         if isinstance(parent, str) and parent != "_self_":
-            merged = OmegaConf.merge(merged, _load_group(conf, group, parent))
+            merged = OmegaConf.merge(merged, load_group(conf, group, parent))
     return OmegaConf.to_container(OmegaConf.merge(merged, node))
 
 
@@ -225,7 +225,7 @@ def _rebuilt_overrides(cfg: DictConfig, names: tuple[str, ...]) -> list[str]:
         group, choice = GROUP_OF[name], _choice(cfg, name, conf)
         if choice != DEFAULT_CHOICE[name]:
             out.append(f"{name}={choice}" if group == name else f"{group}@{name}={choice}")
-        base = _flat(_load_group(conf, group, choice), f"{name}.")
+        base = _flat(load_group(conf, group, choice), f"{name}.")
         # a default that points at another key (seed: ${seed}) stands for that key's value here
         base = {k: _interpolated(cfg, v) for k, v in base.items()}
         current = _flat(OmegaConf.to_container(cfg[name], resolve=True), f"{name}.")

@@ -76,14 +76,18 @@ def _changed_from_preset(results: dict, key: str, group: str) -> str:
     (``conf/<group>/<name>.yaml`` over the schema's defaults); empty when none do or they are unknown."""
     from guidepipe.cli import conf_dir
     from guidepipe.config import GuidepipeConfig
-    from guidepipe.data.keys import resolved_human
+    from guidepipe.data.keys import load_group, resolved_human
 
-    played, path = results.get(f"{key}_settings"), conf_dir() / group / f"{results.get(key)}.yaml"
-    if not isinstance(played, dict) or not path.is_file():
+    played, name = results.get(f"{key}_settings"), results.get(key)
+    if not isinstance(played, dict) or not (conf_dir() / group / f"{name}.yaml").is_file():
         return ""
-    preset = OmegaConf.to_container(
-        OmegaConf.merge(OmegaConf.structured(GuidepipeConfig)[key], OmegaConf.load(path)), resolve=True
-    )
+    try:  # the preset as Hydra composes it: its defaults list (noisy: epsilon_follow) first
+        schema = OmegaConf.structured(GuidepipeConfig)[key]
+        preset = OmegaConf.to_container(
+            OmegaConf.merge(schema, load_group(conf_dir(), group, name)), resolve=True
+        )
+    except Exception:  # a preset this guidepipe cannot read (another version's keys): named only
+        return ""
     if key == "human":
         step = (results.get("env_settings") or {}).get("step_size", 2.0)
         preset = resolved_human(preset, step)

@@ -501,3 +501,9 @@ def test_results_and_report_say_which_human_values_were_played(compose_cfg, tmp_
         "env `paper`, human model `epsilon_follow`,"
         in (tmp_path / "outputs" / "report" / "report.md").read_text()
     )
+    # a preset with a defaults list (noisy starts from epsilon_follow): its own values are no change
+    evaluate.run(
+        compose_cfg(*plays, "human=noisy", stage="evaluate"), NullTracker(), out_dir=tmp_path / "noisy"
+    )
+    report.run(compose_cfg(f"report.results={tmp_path / 'noisy'}", stage="report"), NullTracker())
+    assert "human model `noisy`," in (tmp_path / "outputs" / "report" / "report.md").read_text()
