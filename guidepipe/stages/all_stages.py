@@ -63,9 +63,25 @@ def row_key(row: dict) -> tuple[str, str]:
     return json.dumps(settings, sort_keys=True), row["agent"]
 
 
+def default_played_on() -> str:
+    """``played_on`` of the schema's env and human (paper, epsilon_follow): what rows written before
+    the context recorded them were played on, unless the user changed them."""
+    from omegaconf import OmegaConf
+
+    from guidepipe.config import GuidepipeConfig
+    from guidepipe.stages.evaluate import played_settings
+
+    return keys.digest(played_settings(OmegaConf.structured(GuidepipeConfig)))
+
+
 def merge_rows(previous: dict, context: dict, rows: list[dict]) -> list[dict]:
-    """New rows, after the earlier rows of the same context whose settings and agent were not re-run."""
-    if previous.get("context") != context:
+    """New rows, after the earlier rows of the same context whose settings and agent were not re-run.
+    An earlier context without ``played_on`` (written before it was recorded) counts as played on
+    the default env and human, so an upgrade keeps its rows beside the new default-env ones."""
+    earlier = previous.get("context")
+    if isinstance(earlier, dict) and "played_on" not in earlier:
+        earlier = {**earlier, "played_on": default_played_on()}
+    if earlier != context:
         return rows
     new = {row_key(r) for r in rows}
     return [r for r in previous.get("rows", []) if row_key(r) not in new] + rows

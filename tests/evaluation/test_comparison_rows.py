@@ -2,7 +2,7 @@
 
 from guidepipe.stages.all_stages import comparison_row, merge_rows
 
-CONTEXT = {"dataset": "scripted", "collect_hash": "abc", "evaluate_seed": 1, "games": 200}
+CONTEXT = {"dataset": "scripted", "collect_hash": "abc", "evaluate_seed": 1, "games": 200, "played_on": "e"}
 
 
 def row(repr_name, val_acc, agent="bc"):
@@ -77,3 +77,17 @@ def test_games_against_another_human_or_env_are_another_context(compose_cfg):
     assert comparison_context(compose_cfg(stage="all")) == default
     for other in ("human=noisy", "human.epsilon=0.3", "env.goal_radius=20"):
         assert comparison_context(compose_cfg(other, stage="all")) != default, other
+
+
+def test_rows_written_before_the_env_and_human_were_recorded_count_as_the_defaults(compose_cfg):
+    """An upgrade dropped every earlier row (a pixel row takes hours) at the next comparison run."""
+    from guidepipe.stages.all_stages import comparison_context
+
+    now = comparison_context(compose_cfg(stage="all"))
+    before = {k: v for k, v in now.items() if k != "played_on"}
+    merged = merge_rows({"context": before, "rows": [row("pixel", 0.4)]}, now, [row("lidar", 0.7)])
+    assert merged == [row("pixel", 0.4), row("lidar", 0.7)]
+    noisy = comparison_context(compose_cfg("human=noisy", stage="all"))
+    assert merge_rows({"context": before, "rows": [row("pixel", 0.4)]}, noisy, [row("lidar", 0.7)]) == [
+        row("lidar", 0.7)
+    ]
