@@ -39,7 +39,8 @@ DEFAULT_CHOICE = {
 
 def sections(cfg: DictConfig, names: tuple[str, ...]) -> dict[str, Any]:
     out = {name: OmegaConf.to_container(cfg[name], resolve=True) for name in names}
-    if "collect" in out and out["collect"].get("source") == "import":
+    if "collect" in out and out["collect"].get("source") == "import" and "paths" in cfg:
+        # (a checkpoint's stored config has no paths: its path was stored canonical)
         out["collect"]["path"] = canonical_input(cfg, out["collect"]["path"])
     importing = "collect" in out and out["collect"].get("source") == "import"
     if "collect_human" in out and importing:  # recorded games have no human model; features use none

@@ -252,7 +252,7 @@ def _train(cfg: DictConfig, tracker, dataset, run_dir: Path, stable: Path, force
     }  # fmt: skip
     with tracker.run(f"train-{agent_name(cfg)}-{cfg.repr.name}", tags=tags):
         tracker.log_config(resolved)
-        result = _fit(cfg, dataset, run_dir, stable, resolved, tracker, force)
+        result = _fit(cfg, dataset, run_dir, stable, tracker, force)
         tracker.log_artifact(result.best_path, artifact_path="checkpoint")
         _finish(cfg, result, run_dir, stable, tracker)
     return {
@@ -261,12 +261,17 @@ def _train(cfg: DictConfig, tracker, dataset, run_dir: Path, stable: Path, force
     }  # fmt: skip
 
 
-def learned_from(resolved: dict) -> dict:
+def learned_from(cfg: DictConfig) -> dict:
     """The config a checkpoint keeps: the sections its key hashes, without the keys of how the run was
     carried out, so the same training gives the same best.pt however it was launched (`all` or `train`,
-    with or without tracking, resumed or not); the run dir's config.yaml keeps the whole command."""
-    kept = {s: resolved[s] for s in TRAIN_SECTIONS}
+    with or without tracking, resumed or not); the run dir's config.yaml keeps the whole command. An
+    import's folder is kept as its address spells it (without paths, whose root is the checkout's)."""
+    from guidepipe.data.keys import canonical_input
+
+    kept = {s: OmegaConf.to_container(cfg[s], resolve=True) for s in TRAIN_SECTIONS}
     kept["train"] = {k: v for k, v in kept["train"].items() if k not in NOT_HASHED_TRAIN}
+    if kept["collect"].get("source") == "import":
+        kept["collect"]["path"] = canonical_input(cfg, kept["collect"]["path"])
     return kept
 
 
@@ -284,7 +289,7 @@ def training_threads(configured: int) -> int:
     return cores(configured)
 
 
-def _fit(cfg, dataset, run_dir: Path, stable: Path, resolved: dict, tracker, force: bool):
+def _fit(cfg, dataset, run_dir: Path, stable: Path, tracker, force: bool):
     import torch
 
     from guidepipe.algos.train_data import TrainData
@@ -293,7 +298,7 @@ def _fit(cfg, dataset, run_dir: Path, stable: Path, resolved: dict, tracker, for
     torch.set_num_threads(training_threads(int(cfg.train.threads)))
     meta = {
         "representation": dataset.meta.get("representation", {}),
-        "config": learned_from(resolved),
+        "config": learned_from(cfg),
         "dataset": {
             "path": _relative(dataset.path, Path(cfg.paths.root)),
             "name": dataset.path.name,

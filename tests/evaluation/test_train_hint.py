@@ -1,6 +1,7 @@
 """The "train it with" hint of a missing agent names a command whose checkpoint evaluate finds."""
 
 import shlex
+from pathlib import Path
 
 import pytest
 
@@ -110,3 +111,25 @@ def test_a_checkpoint_named_but_not_played_gets_a_note(tmp_path, capsys):
         "agent.checkpoints names mine, which agent.agents=['baseline'] does not play; add it to play it (\"agent.agents=[baseline,mine]\")"
         in capsys.readouterr().out
     )
+
+
+def test_a_model_of_recordings_trained_with_other_settings_is_named_too(tmp_path):
+    """Its stored config has no paths section (the checkout's root), so reading its data address
+    failed and the model was left out of the hint."""
+    from algos.algos_data import write_processed_like
+
+    from guidepipe.evaluation.agents import same_data_checkpoints
+    from guidepipe.stages import train
+    from guidepipe.tracking import NullTracker
+
+    shared = Path(__file__).resolve().parents[2].parent / "shared"  # absolute: another spelling of it
+    common = [
+        f"paths.root={tmp_path}", "collect=import", f"paths.shared={shared}", "repr=world",
+        "train.batch_size=64", "train.progress=false", "model.hidden=[16]",
+    ]  # fmt: skip
+    trained = compose("train", [*common, "model=bc", "train.epochs=1"])
+    write_processed_like(trained)
+    best = train.checkpoint_dir(trained) / "best.pt"
+    train.run(trained, NullTracker())
+    (found,) = same_data_checkpoints(compose("evaluate", [*common, "agent.agents=[bc]"]), "bc")
+    assert found.startswith(str(best)) and "train.epochs: 15 -> 1" in found
