@@ -323,6 +323,7 @@ def played_settings(cfg: DictConfig) -> dict:
     from guidepipe.data.keys import resolved_human
 
     env = OmegaConf.to_container(cfg.env, resolve=True)
+    env.pop("gamma", None)  # no discount in evaluation (a game's return is its rewards' sum): not played
     human = resolved_human(OmegaConf.to_container(cfg.human, resolve=True), cfg.env.step_size)
     return {"env_settings": env, "human_settings": human}
 

@@ -491,7 +491,7 @@ def test_results_and_report_say_which_human_values_were_played(compose_cfg, tmp_
     out = evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "run")
     results = json.loads((tmp_path / "run" / "results.json").read_text())
     assert results["human_settings"]["epsilon"] == 0.4 and results["human_settings"]["taut_margin"] == 0.5
-    assert results["env_settings"]["goal_radius"] == 20
+    assert results["env_settings"]["goal_radius"] == 20 and "gamma" not in results["env_settings"]
     report.run(compose_cfg(f"report.results={out['run_dir']}", stage="report"), NullTracker())
     text = (tmp_path / "outputs" / "report" / "report.md").read_text()
     assert "env `paper (goal_radius=20.0)`, human model `epsilon_follow (epsilon=0.4)`" in text
