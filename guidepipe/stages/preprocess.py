@@ -117,7 +117,8 @@ def obs_chunks(
 def reusable(target, raw: RawDataset) -> dict | None:
     """The meta of an existing output built from this raw content, else None. One that fails
     read_processed's checks (a truncated obs.npy, files changed since they were written) is named and
-    built again, as are features from before meta.json held their checksum: they are derived data."""
+    built again: it is derived data. Features from before meta.json held their checksum pass those
+    checks without it, as train reads them."""
     if not target.is_dir():
         return None
     try:
@@ -131,7 +132,7 @@ def reusable(target, raw: RawDataset) -> dict | None:
     except GuidepipeError as err:
         print(f"note: {_without_advice(str(err))} Building it again.")
         return None
-    return meta if "content_hash" in meta else None
+    return meta
 
 
 def _without_advice(message: str) -> str:

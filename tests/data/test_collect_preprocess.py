@@ -183,11 +183,10 @@ def test_preprocess_removes_idle_splits_and_reuses(pre_cfg):
     assert preprocess.run(cfg, NullTracker())["reused"]
 
 
-@pytest.mark.parametrize("damage", ["truncated", "rows reversed", "no checksum"])
+@pytest.mark.parametrize("damage", ["truncated", "rows reversed"])
 def test_damaged_or_unchecked_features_are_built_again_not_reused(pre_cfg, capsys, damage):
     """preprocess said "up to date" for a truncated obs.npy (train failed on it) and for features
     changed in place (train learned from them without a word)."""
-    import json
 
     cfg = pre_cfg("repr=world")
     preprocess.run(cfg, NullTracker())
@@ -200,16 +199,24 @@ def test_damaged_or_unchecked_features_are_built_again_not_reused(pre_cfg, capsy
         np.save(target / "obs.npy", obs[::-1].copy())
         with pytest.raises(GuidepipeError, match="does not match the content hash in meta.json"):
             load_processed(cfg)  # train refuses them too
-    else:  # features from before meta.json held their checksum
-        meta = json.loads((target / "meta.json").read_text())
-        del meta["content_hash"]
-        (target / "meta.json").write_text(json.dumps(meta))
     capsys.readouterr()
     result = preprocess.run(cfg, NullTracker())
     out = capsys.readouterr().out
     assert not result["reused"] and "up to date" not in out
-    assert (damage == "no checksum") or ("Building it again" in out and "run preprocess again" not in out)
+    assert "Building it again" in out and "run preprocess again" not in out
     assert (target / "obs.npy").read_bytes() == good and load_processed(cfg).meta["content_hash"]
+
+
+def test_features_from_before_the_checksum_are_used_as_they_are(pre_cfg):
+    import json
+
+    cfg = pre_cfg("repr=world")
+    preprocess.run(cfg, NullTracker())
+    meta_path = keys.processed_dir(cfg) / "meta.json"
+    meta = json.loads(meta_path.read_text())
+    del meta["content_hash"]
+    meta_path.write_text(json.dumps(meta))
+    assert preprocess.run(cfg, NullTracker())["reused"] and "content_hash" not in load_processed(cfg).meta
 
 
 def test_preprocess_features_equal_the_online_path(pre_cfg):
