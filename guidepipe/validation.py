@@ -111,8 +111,8 @@ def _human_rules(s: str, env: str) -> list[Rule]:
             f"{s}.taut_margin",
             lambda v, h: not is_number(v, False) or not is_number(leash(h), False) or v < leash(h),
             lambda h: (
-                f"shorter than {env}.leash ({leash(h)}): the leash is taut from leash - taut_margin, so a "
-                "margin of the leash or more leaves nothing to feel"
+                f"shorter than {env}.leash ({leash(h)}): the human feels the pull from a distance of "
+                "leash - taut_margin, which must be more than 0"
             ),
         ),
     ]

@@ -85,7 +85,7 @@ BAD = [
     ("human.taut_margin=-1", "human.taut_margin"),
     ("collect_human.epsilon=1.2", "collect_human.epsilon=1.2"),
     ("collect_human.taut_margin=-1", "collect_human.taut_margin"),
-    ("human.taut_margin=50", "shorter than env.leash (50.0)"),  # never taut: the baseline played 5%
+    ("human.taut_margin=50", "shorter than env.leash (50.0)"),  # taut at any distance; 150: never
     ("collect_human.taut_margin=120", "shorter than collect_env.leash (50.0)"),
     ("agent.agents=[]", "agent.agents=[]"),  # evaluate failed with an IndexError traceback
     ("agent.agents=[bc,bc]", "a list without repeats"),
