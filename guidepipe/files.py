@@ -1,7 +1,8 @@
-"""Small I/O helpers shared by stages: atomic text writes and the run directory."""
+"""Small I/O helpers shared by stages: atomic text writes, the run directory, file checksums."""
 
 from __future__ import annotations
 
+import hashlib
 import os
 import time
 from pathlib import Path
@@ -29,3 +30,12 @@ def run_dir(cfg: DictConfig, stage: str) -> Path:
         path = Path(cfg.paths.root) / cfg.paths.outputs / stage / f"{stamp}-{os.getpid()}"
         path.mkdir(parents=True, exist_ok=True)
         return path
+
+
+def sha256(path: Path) -> str:
+    """The file's sha256, hex: what a cache or a folder records to tell its files are as written."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()

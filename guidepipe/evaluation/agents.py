@@ -33,7 +33,7 @@ def checkpoint_for(cfg: DictConfig, name: str) -> Path | None:
         path = Path(cfg.agent.checkpoints[name])
         path = path if path.is_absolute() else root / path
         return path / "best.pt" if path.is_dir() else path  # a checkpoint folder stands for its best.pt
-    from guidepipe.stages.train import checkpoint_for_agent
+    from guidepipe.stages.checkpoints import checkpoint_for_agent
 
     return checkpoint_for_agent(cfg, name)
 
@@ -110,7 +110,7 @@ def _learned_agent(cfg: DictConfig, params: EnvParams, base: str, planned: bool)
     )
     agent.name = base
     if base not in cfg.agent.checkpoints:  # found by this config: was it trained on today's data?
-        from guidepipe.stages.train import data_changed
+        from guidepipe.stages.checkpoints import data_changed
         from guidepipe.stages.variants import with_model
 
         changed = data_changed(with_model(cfg, base), path)
@@ -168,7 +168,7 @@ def same_data_checkpoints(cfg: DictConfig, name: str, limit: int = 3) -> list[st
     """
     from guidepipe.algos.checkpoint import load_checkpoint
     from guidepipe.data.keys import describe_changes
-    from guidepipe.stages.train import TRAIN_SECTIONS, checkpoint_dir
+    from guidepipe.stages.checkpoints import TRAIN_SECTIONS, checkpoint_dir
     from guidepipe.stages.variants import with_model
 
     wanted = with_model(cfg, name)
@@ -190,7 +190,7 @@ def same_data_checkpoints(cfg: DictConfig, name: str, limit: int = 3) -> list[st
 def _learned(config: dict) -> dict:
     """The model and train sections of a resolved config, without the keys that change how a run is
     carried out (train.threads, ...), not what it learns."""
-    from guidepipe.stages.train import NOT_HASHED_TRAIN
+    from guidepipe.stages.checkpoints import NOT_HASHED_TRAIN
 
     return {
         s: {k: v for k, v in config.get(s, {}).items() if s != "train" or k not in NOT_HASHED_TRAIN}
@@ -219,7 +219,7 @@ def _train_command(cfg: DictConfig, name: str) -> str:
     """The train command whose checkpoint this evaluation would find: this run's data, repr, train
     and paths overrides (as the preprocess hints keep them), with the model of agent ``name``."""
     from guidepipe.data import keys
-    from guidepipe.stages.train import TRAIN_SECTIONS
+    from guidepipe.stages.checkpoints import TRAIN_SECTIONS
     from guidepipe.stages.variants import with_model
 
     line = shlex.split(keys.command("train", with_model(cfg, name), TRAIN_SECTIONS))

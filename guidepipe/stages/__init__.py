@@ -13,7 +13,7 @@ SUMMARIES = {
 }
 STAGES = tuple(SUMMARIES)
 
-# The sections a checkpoint is addressed by (guidepipe.stages.train.TRAIN_SECTIONS, and the seed).
+# The sections a checkpoint is addressed by (guidepipe.stages.checkpoints.TRAIN_SECTIONS, and the seed).
 CHECKPOINT_SECTIONS = [
     "model",
     "train",

@@ -4,7 +4,6 @@ and reused only when every file of an entry is there as it was stored."""
 
 from __future__ import annotations
 
-import hashlib
 import json
 import shutil
 from pathlib import Path
@@ -16,6 +15,7 @@ from guidepipe.data.keys import digest, resolved_human
 from guidepipe.env.params import SIMULATOR_VERSION
 from guidepipe.evaluation.agents import checkpoint_for
 from guidepipe.evaluation.seeds import split_seed, with_train_seed
+from guidepipe.files import sha256
 from guidepipe.stages.variants import split_name
 
 # 6: one header whoever played, results.json names its GIFs; 7: checksums.json, pull-away collisions
@@ -58,7 +58,7 @@ def cache_dir(cfg: DictConfig, agents: dict) -> Path:
         seeded = cfg if seed is None else with_train_seed(cfg, seed)
         path = checkpoint_for(seeded, base) if name not in ("baseline", "oracle") else None
         if path is not None and path.exists():
-            sections["checkpoints"][name] = hashlib.sha256(path.read_bytes()).hexdigest()
+            sections["checkpoints"][name] = sha256(path)
     return Path(cfg.paths.root) / cfg.paths.outputs / "evaluate" / "cache" / digest(sections)
 
 
@@ -92,7 +92,7 @@ def cached_rows(cache: Path) -> list[dict] | None:
     changed = [
         n
         for n in ["results.json", *files]
-        if not isinstance(stored, dict) or stored.get(n) != _sha256(cache / n)
+        if not isinstance(stored, dict) or stored.get(n) != sha256(cache / n)
     ]
     if changed:  # edited, truncated or damaged since it was stored: derived results, so played again
         print(
@@ -101,10 +101,6 @@ def cached_rows(cache: Path) -> list[dict] | None:
         )
         return None
     return rows
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def copy_results(cache: Path, out: Path) -> None:
@@ -127,4 +123,4 @@ def store(out: Path, cache: Path) -> None:
         if (out / "gifs").exists():
             shutil.copytree(out / "gifs", tmp / "gifs")
         files = sorted(p.relative_to(tmp).as_posix() for p in tmp.rglob("*") if p.is_file())
-        (tmp / CHECKSUMS).write_text(json.dumps({name: _sha256(tmp / name) for name in files}, indent=1))
+        (tmp / CHECKSUMS).write_text(json.dumps({name: sha256(tmp / name) for name in files}, indent=1))

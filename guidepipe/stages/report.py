@@ -268,7 +268,7 @@ def _by_agent(runs: dict[str, dict]) -> dict[str, list[list[dict]]]:
 def _settings_but_seed(config: dict) -> str:
     """What a training run learned from and how, except its seed: runs equal here are seeds of one agent."""
     from guidepipe.data.keys import resolved_human
-    from guidepipe.stages.train import NOT_HASHED_TRAIN, TRAIN_SECTIONS
+    from guidepipe.stages.checkpoints import NOT_HASHED_TRAIN, TRAIN_SECTIONS
 
     kept = {k: config.get(k) for k in TRAIN_SECTIONS if k != "train"}  # what the checkpoint key hashes
     human = kept["collect_human"] or config.get("human")  # checkpoints from before collect_human: its human

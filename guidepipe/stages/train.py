@@ -9,7 +9,8 @@ folder's ``last.pt`` is refreshed every epoch (``train.resume=true`` continues f
 trained on this data with this config": a second run skips training (``train.force=true`` retrains;
 a best.pt that cannot be loaded, or of an older checkpoint version, is trained again and replaced,
 with a note; one of a newer version is refused)
-and ``evaluate`` finds the checkpoint from its config alone.
+and ``evaluate`` finds the checkpoint from its config alone (the addressing and the reuse checks
+are guidepipe.stages.checkpoints).
 """
 
 from __future__ import annotations
@@ -22,55 +23,19 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from guidepipe.cores import cores
-from guidepipe.stages.variants import agent_name, with_model
+from guidepipe.files import sha256
+from guidepipe.stages.checkpoints import (
+    best_loads,
+    checkpoint_dir,
+    checkpoint_key,
+    data_changed,
+    learned_from,
+    relative_to_root,
+    shorter_run,
+)
+from guidepipe.stages.variants import agent_name
 
 SUMMARY = "train BC or AFBC on a processed dataset; MLflow run, best.pt/last.pt checkpoints"
-TRAIN_SECTIONS = ("collect", "collect_env", "collect_human", "repr", "preprocess", "model", "train")
-# Keys that change how a run is carried out, not what it learns.
-NOT_HASHED_TRAIN = ("resume", "force", "progress", "device", "threads")
-BC_MODEL_KEYS = ("name", "hidden", "filter")  # BC has no critic: its width and filter options do not matter
-
-
-def checkpoint_key(cfg: DictConfig) -> str:
-    """``afbc-w256-lidar-<hash>`` or ``bc-lidar-<hash>`` for this config."""
-    from guidepipe.data.keys import digest, sections
-    from guidepipe.representations.base import SCHEMA_VERSION
-    from guidepipe.stages.collect import raw_config
-
-    parts = sections(cfg, TRAIN_SECTIONS)
-    parts["train"] = {k: v for k, v in parts["train"].items() if k not in NOT_HASHED_TRAIN}
-    # a model of data or features made by older code is not reused; the simulator's version where the
-    # raw data has one (scripted games, not recordings)
-    parts["versions"] = {"features_schema": SCHEMA_VERSION}
-    parts["versions"].update({k: v for k, v in raw_config(cfg).items() if k == "simulator"})
-    if cfg.model.filter == "none":
-        parts["model"] = {k: v for k, v in parts["model"].items() if k in BC_MODEL_KEYS}
-        return f"bc-{cfg.repr.name}-{digest(parts)}"
-    return f"{cfg.model.name}-w{cfg.model.critic_width}-{cfg.repr.name}-{digest(parts)}"
-
-
-def checkpoint_dir(cfg: DictConfig) -> Path:
-    return Path(cfg.paths.root) / cfg.paths.outputs / "checkpoints" / checkpoint_key(cfg)
-
-
-def checkpoint_for_agent(cfg: DictConfig, name: str) -> Path:
-    """Where ``train`` leaves the best checkpoint of agent ``name`` (bc, afbc-256) for this config."""
-    return checkpoint_dir(with_model(cfg, name)) / "best.pt"
-
-
-def shorter_run(cfg: DictConfig) -> Path | None:
-    """The last.pt of this exact run trained for fewer epochs (the most there are), if any: what
-    train.resume=true with more train.epochs continues from."""
-    from omegaconf import open_dict
-
-    shorter = cfg.copy()
-    for epochs in range(int(cfg.train.epochs) - 1, 0, -1):
-        with open_dict(shorter):
-            shorter.train.epochs = epochs
-        last = checkpoint_dir(shorter) / "last.pt"
-        if last.exists():
-            return last
-    return None
 
 
 def _run_dir(cfg: DictConfig) -> Path:
@@ -99,83 +64,6 @@ def _skip(cfg: DictConfig, tracker, stable: Path) -> dict:
     )
     _log_reused(cfg, tracker, stable, summary)
     return {**summary, "checkpoint": str(stable / "best.pt"), "skipped": True}
-
-
-def data_changed(cfg: DictConfig, checkpoint: Path) -> str | None:
-    """Why ``checkpoint`` was trained on other data than the config's processed dataset holds now, or None.
-
-    The checkpoint's address hashes the config only; an import whose recordings changed is collected
-    and preprocessed again under the same names, so the raw content hash it was trained on decides.
-    A checkpoint that predates the record (no hash) is taken as it is."""
-    from guidepipe.algos.checkpoint import load_checkpoint
-    from guidepipe.data.keys import processed_dir
-    from guidepipe.errors import GuidepipeError
-
-    try:
-        trained_on = (
-            load_checkpoint(checkpoint).get("dataset", {}).get("source_hash") if checkpoint.exists() else None
-        )
-    except GuidepipeError:
-        return None  # unreadable: _loads replaces it, resume refuses it
-    meta_path = processed_dir(cfg) / "meta.json"
-    if not trained_on or not meta_path.is_file():
-        return None  # no record, or no data to train on (load_processed says so)
-    now = json.loads(meta_path.read_text()).get("source", {}).get("content_hash")
-    if now is None or now == trained_on:
-        return None
-    return (
-        f"{checkpoint} was trained on {meta_path.parent.name} when its raw data had content hash {trained_on}; "
-        f"the raw data now has {now} (collected again)"
-    )
-
-
-def _loads(best: Path) -> bool:
-    """Whether ``best`` reads back as a checkpoint; if not (truncated, corrupted, foreign or of an
-    older format version) a note says it is being replaced and the model is trained again. One of a
-    newer version is refused and left alone: a newer guidepipe sharing this root still reads it.
-
-    Reading a best.pt is cheap (its weights only; the optimizer state is in last.pt)."""
-    from guidepipe.algos.checkpoint import VERSION, CheckpointVersionError, load_checkpoint
-    from guidepipe.errors import GuidepipeError
-
-    try:
-        load_checkpoint(best)
-        written = _written_sha256(best.parent / "summary.json")
-        if written is not None and written != _sha256(best):  # none: a training from before the record
-            print(
-                f"note: {best} is not the checkpoint its training wrote (changed since); training again to replace it."
-            )
-            return False
-    except GuidepipeError as err:
-        version = err.version if isinstance(err, CheckpointVersionError) else None
-        if isinstance(version, int) and version > VERSION:  # not ours to overwrite
-            raise GuidepipeError(
-                f"{best} was written by a newer guidepipe (checkpoint version {version}; this one "
-                f"reads version {VERSION}), so it is left as it is. Upgrade guidepipe to use it, or train "
-                "under another paths.root."
-            ) from None
-        cause = err.__cause__
-        if cause is not None:  # torch's own error for a truncated or corrupted file: its first sentence
-            reason = " ".join(f"{type(cause).__name__}: {str(cause).split('. ')[0]}".split()).rstrip(".")
-            print(f"note: {best} cannot be loaded ({reason}); training again to replace it.")
-        else:  # not a guidepipe checkpoint, or an older version: the loader's own words
-            print(f"note: {str(err).split(';')[0].rstrip('.')}; training again to replace it.")
-        return False
-    return True
-
-
-def _sha256(path: Path) -> str:
-    import hashlib
-
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
-def _written_sha256(summary: Path) -> str | None:
-    """The sha256 of the best.pt a training wrote beside this summary.json, if it recorded one."""
-    try:
-        return json.loads(summary.read_text()).get("best_sha256")
-    except (OSError, ValueError, AttributeError):
-        return None
 
 
 def _log_reused(cfg: DictConfig, tracker, stable: Path, summary: dict) -> None:
@@ -217,7 +105,7 @@ def run(cfg: DictConfig, tracker) -> dict:
 
     stable = checkpoint_dir(cfg)
     force = bool(cfg.train.get("force", False))
-    usable = (stable / "best.pt").exists() and not force and _loads(stable / "best.pt")
+    usable = (stable / "best.pt").exists() and not force and best_loads(stable / "best.pt")
     taken = (
         ("best.pt", "last.pt") if cfg.train.resume else ("best.pt",)
     )  # what this run would continue or reuse
@@ -261,28 +149,6 @@ def _train(cfg: DictConfig, tracker, dataset, run_dir: Path, stable: Path, force
     }  # fmt: skip
 
 
-def learned_from(cfg: DictConfig) -> dict:
-    """The config a checkpoint keeps: the sections its key hashes, without the keys of how the run was
-    carried out, so the same training gives the same best.pt however it was launched (`all` or `train`,
-    with or without tracking, resumed or not); the run dir's config.yaml keeps the whole command. An
-    import's folder is kept as its address spells it (without paths, whose root is the checkout's)."""
-    from guidepipe.data.keys import canonical_input
-
-    kept = {s: OmegaConf.to_container(cfg[s], resolve=True) for s in TRAIN_SECTIONS}
-    kept["train"] = {k: v for k, v in kept["train"].items() if k not in NOT_HASHED_TRAIN}
-    if kept["collect"].get("source") == "import":
-        kept["collect"]["path"] = canonical_input(cfg, kept["collect"]["path"])
-    return kept
-
-
-def _relative(path: Path, root: Path) -> str:
-    """``path`` from the root when it lies under it, so checkouts in other folders write the same bytes."""
-    try:
-        return str(path.resolve().relative_to(root.resolve()))
-    except ValueError:
-        return str(path)
-
-
 def training_threads(configured: int) -> int:
     """torch's thread count: ``train.threads``, else OMP_NUM_THREADS, else every core this process
     may use (guidepipe/cores.py). Fixed per run so results repeat."""
@@ -300,7 +166,7 @@ def _fit(cfg, dataset, run_dir: Path, stable: Path, tracker, force: bool):
         "representation": dataset.meta.get("representation", {}),
         "config": learned_from(cfg),
         "dataset": {
-            "path": _relative(dataset.path, Path(cfg.paths.root)),
+            "path": relative_to_root(dataset.path, Path(cfg.paths.root)),
             "name": dataset.path.name,
             "rows": len(dataset.transitions),
             "source_hash": dataset.meta.get("source", {}).get("content_hash", ""),
@@ -349,7 +215,7 @@ def _finish(cfg, result, run_dir: Path, stable: Path, tracker) -> None:
     summary = {
         "best_val_acc": result.best_val_acc, "best_epoch": result.best_epoch, "epochs": result.epochs,
         "stopped_early": result.stopped_early, "run_dir": str(run_dir),
-        "best_sha256": _sha256(result.best_path),
+        "best_sha256": sha256(result.best_path),
     }  # fmt: skip
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     _copy_atomic(run_dir / "summary.json", stable / "summary.json")

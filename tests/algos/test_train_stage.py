@@ -16,7 +16,7 @@ from guidepipe.agents.learned import LearnedAgent
 from guidepipe.algos.trainer import Trainer, load_checkpoint
 from guidepipe.config import env_params
 from guidepipe.errors import GuidepipeError
-from guidepipe.stages import train
+from guidepipe.stages import checkpoints, train
 from guidepipe.tracking import MlflowTracker, NullTracker
 
 FAST = (
@@ -36,7 +36,7 @@ def test_train_writes_config_addressed_checkpoint_and_reuses_it(compose_cfg, cap
     write_processed_like(cfg)
     first = train.run(cfg, NullTracker())
     assert not first["skipped"] and first["epochs"] == 4 and first["best_val_acc"] > 0.5
-    assert first["checkpoint"] == str(train.checkpoint_for_agent(cfg, "bc"))
+    assert first["checkpoint"] == str(checkpoints.checkpoint_for_agent(cfg, "bc"))
     assert train.checkpoint_dir(cfg).name.startswith("bc-world-")
     second = train.run(cfg, NullTracker())
     assert second["skipped"] and second["best_val_acc"] == first["best_val_acc"]
@@ -321,5 +321,7 @@ def test_the_same_training_writes_the_same_best_pt_however_it_was_launched(compo
     paths = [Path(train.run(cfg, NullTracker())["checkpoint"]) for cfg in (first, second)]
     assert paths[0].read_bytes() == paths[1].read_bytes()
     kept = load_checkpoint(paths[0])
-    assert set(kept["config"]) == set(train.TRAIN_SECTIONS) and "progress" not in kept["config"]["train"]
+    assert (
+        set(kept["config"]) == set(checkpoints.TRAIN_SECTIONS) and "progress" not in kept["config"]["train"]
+    )
     assert not Path(kept["dataset"]["path"]).is_absolute()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from guidepipe.data import keys
-from guidepipe.stages.train import checkpoint_key
+from guidepipe.stages.checkpoints import checkpoint_key
 
 IMPORT = ("collect=import", "collect.path=../shared/datasets/human-human-smallmap/raw", "collect.name=rec")
 

@@ -12,7 +12,7 @@ from guidepipe.data import keys
 from guidepipe.data.importer import import_recordings
 from guidepipe.env.params import DOWN, LEFT, RIGHT, STAY, UP, EnvParams
 from guidepipe.errors import GuidepipeError
-from guidepipe.stages import collect
+from guidepipe.stages import checkpoints, collect
 from guidepipe.tracking import NullTracker
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "datasets" / "human-human-smallmap" / "raw"
@@ -474,7 +474,7 @@ def test_a_model_of_recordings_that_changed_is_trained_again_not_reused(
     assert not again["skipped"] and "training it again" in out and again["checkpoint"] == first["checkpoint"]
     new_weights = load_checkpoint(again["checkpoint"])["policy"]
     assert any(not torch.equal(old_weights[k], new_weights[k]) for k in old_weights)
-    assert train.data_changed(cfg, Path(again["checkpoint"])) is None
+    assert checkpoints.data_changed(cfg, Path(again["checkpoint"])) is None
 
 
 def test_evaluate_notes_a_checkpoint_trained_before_the_recordings_changed(

@@ -7,7 +7,7 @@ import pytest
 
 from guidepipe.cli import compose
 from guidepipe.evaluation.agents import _train_command
-from guidepipe.stages.train import checkpoint_dir, checkpoint_for_agent
+from guidepipe.stages.checkpoints import checkpoint_dir, checkpoint_for_agent
 
 
 @pytest.mark.parametrize("name", ["bc", "afbc-128", "afbc-512"])
