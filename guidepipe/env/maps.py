@@ -86,7 +86,7 @@ def is_solvable(params: EnvParams, start: np.ndarray, goal: np.ndarray, obstacle
 
 def map_problem(params: EnvParams, start: np.ndarray, goal: np.ndarray, obstacles: np.ndarray) -> str | None:
     """What makes a given map one ``sample_map`` could not draw under ``params`` (words), or None: its
-    rules (obstacles on the map with whole-unit sides in ``obstacle_sides``, a free start and a free
+    rules (obstacles on the map with sides within ``obstacle_sides`` (drawn maps have whole units), a free start and a free
     goal farther apart than ``goal_radius``, a free path). The observation spaces are the features'
     range over such maps."""
     if start.shape != (2,) or goal.shape != (2,) or obstacles.ndim != 2 or obstacles.shape[1] != 4:
