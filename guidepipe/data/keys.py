@@ -49,6 +49,8 @@ def sections(cfg: DictConfig, names: tuple[str, ...]) -> dict[str, Any]:
         out["collect_human"] = resolved_human(out["collect_human"], cfg.collect_env.step_size)
     if "repr" in out:
         out["repr"] = _used_repr_options(out["repr"])
+    if "collect_env" in out:  # read by no stage that makes data: scripted games end at collect.max_steps
+        out["collect_env"]["max_steps"] = _schema_defaults("collect_env")["max_steps"]
     return {HASHED_NAME.get(name, name): value for name, value in out.items()}
 
 

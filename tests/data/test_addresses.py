@@ -24,6 +24,8 @@ def _addresses(compose_cfg, *overrides):
         (("repr=pixel",), "repr.n_rays=10"),
         (("repr=egocentric",), "repr.max_range=50"),
         (IMPORT, "human@collect_human=noisy"),  # recorded games: no human model plays in them
+        ((), "collect_env.max_steps=301"),  # scripted games end at collect.max_steps
+        (IMPORT, "collect_env.max_steps=301"),
     ],
 )
 def test_a_setting_the_features_do_not_read_keeps_their_address(compose_cfg, base, unread):
