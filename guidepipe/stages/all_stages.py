@@ -46,21 +46,36 @@ def comparison_context(cfg: DictConfig) -> dict:
     """What a comparison row was measured on: rows measured on other data or games are dropped."""
     from guidepipe.stages.evaluate import played_settings
 
-    return {
+    context = {
         "dataset": keys.raw_dir(cfg).name,
         "collect_hash": collect.fingerprint(cfg)["config_hash"],
         "evaluate_seed": int(cfg.evaluate.seed),
         "games": int(cfg.evaluate.games),
-        "played_on": keys.digest(played_settings(cfg)),  # the env and human of the games: other games else
     }
+    played_on = keys.digest(played_settings(cfg))  # the env and human of the games: other games else
+    # written only when not the defaults, so a file of default games reads the same to older versions
+    return context if played_on == default_played_on() else {**context, "played_on": played_on}
 
 
 def row_key(row: dict) -> tuple[str, str]:
     """What a comparison row stands for: the representation's settings (``repr.route=false`` and
     ``true`` are two rows, its seeds one) and the agent. Rows from before the settings were recorded
     are keyed by the representation's name alone, apart from every row that has them."""
-    settings = row.get("repr_settings") or {"unrecorded": row["repr"]}
+    settings = row.get("repr_settings")
+    settings = _options_read(settings) if settings else {"unrecorded": row["repr"]}
     return json.dumps(settings, sort_keys=True), row["agent"]
+
+
+def _options_read(settings: dict) -> dict:
+    """Recorded repr settings as ``options_read`` keeps them now, absent options at their defaults: a
+    row recorded before the clearance's max_range counted is the same row as one recorded after."""
+    from dataclasses import asdict
+
+    from guidepipe.representations import options_read
+    from guidepipe.representations.base import Options
+
+    name, recorded = settings.get("name"), {**asdict(Options()), **(settings.get("options") or {})}
+    return {"name": name, "options": {k: recorded[k] for k in dict.fromkeys(options_read(name, recorded))}}
 
 
 def default_played_on() -> str:
@@ -76,12 +91,9 @@ def default_played_on() -> str:
 
 def merge_rows(previous: dict, context: dict, rows: list[dict]) -> list[dict]:
     """New rows, after the earlier rows of the same context whose settings and agent were not re-run.
-    An earlier context without ``played_on`` (written before it was recorded) counts as played on
-    the default env and human, so an upgrade keeps its rows beside the new default-env ones."""
-    earlier = previous.get("context")
-    if isinstance(earlier, dict) and "played_on" not in earlier:
-        earlier = {**earlier, "played_on": default_played_on()}
-    if earlier != context:
+    A context without ``played_on`` is of games on the default env and human (also one written before
+    it was recorded: such rows are taken to be, unless the user had changed them)."""
+    if previous.get("context") != context:
         return rows
     new = {row_key(r) for r in rows}
     return [r for r in previous.get("rows", []) if row_key(r) not in new] + rows

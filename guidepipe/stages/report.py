@@ -73,12 +73,15 @@ def repr_label(representation: dict) -> str:
 
 def _changed_from_preset(results: dict, key: str, group: str) -> str:
     """`` (epsilon=0.4)``: the values the evaluation played with that differ from its preset's
-    (``conf/<group>/<name>.yaml`` over the schema's defaults); empty when none do or they are unknown."""
+    (``conf/<group>/<name>.yaml`` over the schema's defaults); empty when none do or the preset is
+    unknown, a caveat when the results (an older guidepipe's) do not record them."""
     from guidepipe.cli import conf_dir
     from guidepipe.config import GuidepipeConfig
     from guidepipe.data.keys import load_group, resolved_human
 
     played, name = results.get(f"{key}_settings"), results.get(key)
+    if played is None:  # results of a guidepipe from before they were recorded
+        return " (its values not recorded)"
     if not isinstance(played, dict) or not (conf_dir() / group / f"{name}.yaml").is_file():
         return ""
     try:  # the preset as Hydra composes it: its defaults list (noisy: epsilon_follow) first

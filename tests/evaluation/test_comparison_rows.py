@@ -91,3 +91,16 @@ def test_rows_written_before_the_env_and_human_were_recorded_count_as_the_defaul
     assert merge_rows({"context": before, "rows": [row("pixel", 0.4)]}, noisy, [row("lidar", 0.7)]) == [
         row("lidar", 0.7)
     ]
+
+
+def test_a_row_recorded_before_the_clearance_read_max_range_is_replaced_by_its_remeasure():
+    """It was kept beside the new row: its recorded settings lack max_range, which they now hold."""
+    options = {"max_obstacles": 6, "history": 0, "human_clearance": True, "route": False}
+    old = {**row("world", 0.5), "repr_settings": {"name": "world", "options": options}}
+    new = {
+        **row("world", 0.6),
+        "repr_settings": {"name": "world", "options": {**options, "max_range": 400 / 3}},
+    }
+    assert merge_rows({"context": CONTEXT, "rows": [old]}, CONTEXT, [new]) == [new]
+    other = {**new, "repr_settings": {"name": "world", "options": {**options, "max_range": 50.0}}}
+    assert merge_rows({"context": CONTEXT, "rows": [old]}, CONTEXT, [other]) == [old, other]

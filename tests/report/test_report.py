@@ -507,3 +507,11 @@ def test_results_and_report_say_which_human_values_were_played(compose_cfg, tmp_
     )
     report.run(compose_cfg(f"report.results={tmp_path / 'noisy'}", stage="report"), NullTracker())
     assert "human model `noisy`," in (tmp_path / "outputs" / "report" / "report.md").read_text()
+    # results of an older guidepipe, which did not record the values: said so, not taken as the preset's
+    old = json.loads((tmp_path / "run" / "results.json").read_text())
+    for key in ("env_settings", "human_settings"):
+        del old[key]
+    (tmp_path / "run" / "results.json").write_text(json.dumps(old))
+    report.run(compose_cfg(f"report.results={tmp_path / 'run'}", stage="report"), NullTracker())
+    text = (tmp_path / "outputs" / "report" / "report.md").read_text()
+    assert "human model `epsilon_follow (its values not recorded)`" in text
