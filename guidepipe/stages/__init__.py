@@ -28,18 +28,7 @@ CHECKPOINT_SECTIONS = [
 SECTIONS = {
     "collect": ["collect", "collect_env", "collect_human", "seed", "paths"],
     "preprocess": ["collect", "collect_env", "collect_human", "repr", "preprocess", "seed", "paths"],
-    "train": [
-        "model",
-        "train",
-        "repr",
-        "preprocess",
-        "collect",
-        "collect_env",
-        "collect_human",
-        "seed",
-        "tracking",
-        "paths",
-    ],
+    "train": [*CHECKPOINT_SECTIONS, "tracking", "paths"],
     # and the train sections: they pick the checkpoint a learned agent's name (bc, afbc-256) stands for
     "evaluate": ["agent", "env", "human", "evaluate", *CHECKPOINT_SECTIONS, "tracking", "paths"],
     "report": ["report", "tracking", "paths"],
