@@ -9,6 +9,8 @@ features' schema version, so any stage can find a processed dataset from its con
 
 from __future__ import annotations
 
+import copy
+import functools
 import hashlib
 import json
 import os
@@ -55,9 +57,15 @@ def sections(cfg: DictConfig, names: tuple[str, ...]) -> dict[str, Any]:
 
 
 def _schema_defaults(section: str) -> dict[str, Any]:
+    """A section of the typed schema's defaults (a copy: callers may change it)."""
+    return copy.deepcopy(_all_schema_defaults()[section])
+
+
+@functools.cache
+def _all_schema_defaults() -> dict[str, Any]:  # building the schema takes ~40 ms: once per process
     from guidepipe.config import GuidepipeConfig
 
-    return OmegaConf.to_container(OmegaConf.structured(GuidepipeConfig)[section], resolve=True)
+    return OmegaConf.to_container(OmegaConf.structured(GuidepipeConfig), resolve=True)
 
 
 def _used_repr_options(options: dict) -> dict:
