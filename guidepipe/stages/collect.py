@@ -167,6 +167,15 @@ def game_settings(config: dict) -> dict:
     return {**config, "collect_env": env}
 
 
+def same_games(manifest: dict, config: dict) -> bool:
+    """Whether a raw dataset's manifest stands for the games ``config`` (a ``raw_config``) makes: its
+    hash is this config's, or its own config's and that config makes the same games."""
+    stored, made = manifest.get("config_hash"), manifest.get("config", {})
+    return stored == keys.digest(config) or (
+        stored == keys.digest(made) and game_settings(made) == game_settings(config)
+    )
+
+
 def older_simulator(made: dict, wanted: dict) -> bool:
     """Whether raw data of config ``made`` is ``wanted``'s settings played by an older simulator (data
     without the key predates it: version 1). A newer one's data is not ours to overwrite."""
@@ -192,15 +201,7 @@ def existing(cfg: DictConfig, target, fp: dict) -> dict | None:
         return None
     manifest = read_manifest(target)
     made = manifest.get("config", {})
-    same_config = manifest.get("config_hash") in (
-        fp["config_hash"],
-        keys.digest(made),
-    )  # a hash of its config
-    same = (
-        same_config
-        and game_settings(made) == game_settings(fp["config"])
-        and manifest.get("input_hash") == fp.get("input_hash")
-    )
+    same = same_games(manifest, fp["config"]) and manifest.get("input_hash") == fp.get("input_hash")
     if same and _files_as_written(target, manifest):
         return manifest
     if same:  # games this config makes again; what was there is kept, as another tool may have written it
@@ -211,17 +212,16 @@ def existing(cfg: DictConfig, target, fp: dict) -> dict | None:
             "when it is not needed)."
         )
         return None
-    old = made
-    if older_simulator(old, fp["config"]):  # derived data, made again (as train does with old checkpoints)
-        kept = _set_aside(target, f"simulator-{old.get('simulator', 1)}")
+    if older_simulator(made, fp["config"]):  # derived data, made again (as train does with old checkpoints)
+        kept = _set_aside(target, f"simulator-{made.get('simulator', 1)}")
         print(
-            f"note: {target} was played by an older simulator (version {old.get('simulator', 1)}); collecting it "
+            f"note: {target} was played by an older simulator (version {made.get('simulator', 1)}); collecting it "
             f"again. The old data is kept at {kept} (another tool may have written it; delete it when it is "
             "not needed)."
         )
         return None
     change = (
-        keys.describe_changes(game_settings(old), game_settings(fp["config"])) or "the input files changed"
+        keys.describe_changes(game_settings(made), game_settings(fp["config"])) or "the input files changed"
     )
     raise GuidepipeError(
         f"{target} already holds a dataset made with a different config ({change}). It is kept, not "

@@ -31,7 +31,7 @@ from guidepipe.data.transitions import build_transitions
 from guidepipe.errors import GuidepipeError
 from guidepipe.progress import bars_shown
 from guidepipe.representations.history import past_from_frames
-from guidepipe.stages.collect import game_settings, older_simulator, raw_config, raw_sections
+from guidepipe.stages.collect import game_settings, older_simulator, raw_config, raw_sections, same_games
 from guidepipe.tracking import Tracker
 
 SUMMARY = "remove idle frames, build world/egocentric/pixel/lidar features, split -> data/processed/"
@@ -43,10 +43,7 @@ def load_raw(cfg: DictConfig) -> RawDataset:
     make = keys.command("collect", cfg, raw_sections(cfg))
     raw = read_raw(keys.raw_dir(cfg), missing_hint=f"Make it with `{make}`.")
     config, made = raw_config(cfg), raw.manifest.get("config", {})
-    stored = raw.manifest.get("config_hash")
-    if stored != keys.digest(config) and not (
-        stored == keys.digest(made) and game_settings(made) == game_settings(config)
-    ):  # data of other settings that make the same games (collect_env.gamma) is this config's data
+    if not same_games(raw.manifest, config):  # (other settings of the same games: collect_env.gamma)
         if older_simulator(made, config):
             raise GuidepipeError(
                 f"{raw.path} was played by an older simulator (version {made.get('simulator', 1)}); run "
