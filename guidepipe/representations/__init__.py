@@ -37,6 +37,13 @@ def options_read(name: str, options: Any) -> tuple[str, ...]:
     return (*own, *appended, *OPTIONAL)
 
 
+def settings_read(name: str, options: Any) -> dict:
+    """``{"name", "options"}`` with the options ``options_read`` names, absent ones at their defaults:
+    what tells two representations' features apart (a comparison row, a report label)."""
+    given = {**asdict(Options()), **options}
+    return {"name": name, "options": {k: given[k] for k in dict.fromkeys(options_read(name, given))}}
+
+
 NAMES = tuple(REGISTRY)
 # Geometry the live env must share with a rebuilt representation; the goal radius and the leash
 # may differ (a representation keeps the ones of the data it was trained on).

@@ -11,6 +11,7 @@ settings (``repr.route``, ``repr.n_rays``, ...) and agent.
 
 from __future__ import annotations
 
+import functools
 import json
 from pathlib import Path
 
@@ -61,23 +62,20 @@ def row_key(row: dict) -> tuple[str, str]:
     """What a comparison row stands for: the representation's settings (``repr.route=false`` and
     ``true`` are two rows, its seeds one) and the agent. Rows from before the settings were recorded
     are keyed by the representation's name alone, apart from every row that has them."""
-    settings = row.get("repr_settings")
-    settings = _options_read(settings) if settings else {"unrecorded": row["repr"]}
+    from guidepipe.representations import settings_read
+
+    recorded = row.get("repr_settings")
+    # as settings_read keeps them now: a row recorded before the clearance's max_range counted is the
+    # same row as one recorded after
+    settings = (
+        settings_read(recorded.get("name"), recorded.get("options") or {})
+        if recorded
+        else {"unrecorded": row["repr"]}
+    )
     return json.dumps(settings, sort_keys=True), row["agent"]
 
 
-def _options_read(settings: dict) -> dict:
-    """Recorded repr settings as ``options_read`` keeps them now, absent options at their defaults: a
-    row recorded before the clearance's max_range counted is the same row as one recorded after."""
-    from dataclasses import asdict
-
-    from guidepipe.representations import options_read
-    from guidepipe.representations.base import Options
-
-    name, recorded = settings.get("name"), {**asdict(Options()), **(settings.get("options") or {})}
-    return {"name": name, "options": {k: recorded[k] for k in dict.fromkeys(options_read(name, recorded))}}
-
-
+@functools.cache
 def default_played_on() -> str:
     """``played_on`` of the schema's env and human (paper, epsilon_follow): what rows written before
     the context recorded them were played on, unless the user changed them."""

@@ -19,7 +19,7 @@ from guidepipe.data.keys import source_tags
 from guidepipe.report import tables
 from guidepipe.report.html import to_html
 from guidepipe.report.results_file import find_results
-from guidepipe.representations import REGISTRY, options_read
+from guidepipe.representations import REGISTRY, options_read, settings_read
 from guidepipe.representations.base import OPTIONAL, Options
 
 
@@ -101,9 +101,7 @@ def _changed_from_preset(results: dict, key: str, group: str) -> str:
 def repr_settings(repr_cfg) -> dict:
     """The settings of the ``repr`` section that change the features (the representation's name,
     the options it uses and the appended features): what tells two representation rows apart."""
-    options = asdict(Options.from_cfg(repr_cfg))
-    name = str(repr_cfg.name)
-    return {"name": name, "options": {k: options[k] for k in dict.fromkeys(options_read(name, options))}}
+    return settings_read(str(repr_cfg.name), asdict(Options.from_cfg(repr_cfg)))
 
 
 def run(cfg: DictConfig, tracker) -> dict:
