@@ -28,17 +28,23 @@ def critic_td_loss(
     rewards: torch.Tensor,
     terminal: torch.Tensor,
     gamma: float,
+    has_target: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """Mean squared TD error of ``Q(s,a)`` against ``r + gamma * (1 - terminal) * q_next_target``.
 
     ``q_next_target`` is the target network's value of the next state, (B,): the trainer passes
     ``Q_target(s', a')`` of the dataset's next action (a SARSA target, which never bootstraps from
-    actions the data does not contain). ``terminal`` is 1 where there is nothing to bootstrap from.
+    actions the data does not contain). ``terminal`` is 1 where the game ended (nothing follows).
+    ``has_target`` (bool, (B,)) leaves out rows without a target: a timed-out game's last row has a
+    future the data did not record, and taking it as terminal would value it as a free end.
     """
     q_taken = q.gather(1, actions[:, None]).squeeze(1)
     not_done = 1.0 - terminal.float()
     target = rewards + gamma * not_done * q_next_target.detach()
-    return F.mse_loss(q_taken, target)
+    if has_target is None:
+        return F.mse_loss(q_taken, target)
+    squared = torch.where(has_target, (q_taken - target) ** 2, 0.0)
+    return squared.sum() / has_target.sum().clamp(min=1)
 
 
 def advantage(q: torch.Tensor, logits: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:

@@ -9,8 +9,9 @@ Speed: the whole observation array is one tensor on the device and batches are i
 with a permutation from a seeded numpy Generator, so there is no DataLoader and no per-row python.
 Reproducibility: same seed, same weights; ``last.pt`` holds everything (weights, optimizers, target
 network, RNG states, early-stopping state, the best weights so far) so a resumed run ends with
-exactly the weights an uninterrupted run ends with. Train accuracy is the running accuracy over
-the epoch's batches (before each update), validation accuracy is measured after the epoch.
+exactly the weights an uninterrupted run ends with. After each epoch the kept policy (the weight
+average) is scored on unmirrored training rows (train_acc) and validation rows (val_acc); the
+running accuracy of the trained network over the epoch's mirrored batches is train_acc_running.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ from guidepipe.errors import GuidepipeError
 
 FILTERS = ("none", "exp", "binary")
 MAX_IN_MEMORY = 6 * 2**30  # bytes of observations we are willing to hold as one tensor
+TRAIN_PROBE = 8192  # training rows the per-epoch training accuracy is measured on
 
 
 @dataclass
@@ -90,7 +92,10 @@ class Trainer:
         self.updates = 0
         self.critic = self.target = self.critic_opt = None
         if model.filter != "none":
-            self.critic = make_critic(shape, int(model.critic_width)).to(self.device)
+            # Its initialisation draws from a fork of torch's generator, so the mirrors drawn later
+            # are BC's: BC and each critic width train on the same augmented batches.
+            with torch.random.fork_rng(devices=[]):
+                self.critic = make_critic(shape, int(model.critic_width)).to(self.device)
             self.target = copy.deepcopy(self.critic).requires_grad_(False)
             self.critic_opt = self._adam(self.critic, model.critic_lr)
         self._load_data(data)
@@ -122,9 +127,15 @@ class Trainer:
         nxt = data.next_index.astype(np.int64)
         done = data.terminal.astype(bool) | (nxt < 0)
         self.done = torch.from_numpy(done.astype(np.float32)).to(dev)
+        # a timed-out game's last row has no recorded future: no TD target (the critic leaves it out)
+        self.has_target = torch.from_numpy(data.terminal.astype(bool) | (nxt >= 0)).to(dev)
         rows = np.arange(len(nxt))
         self.next_index = torch.from_numpy(np.where(nxt < 0, rows, nxt)).to(dev)  # done rows: any row
         self.train_idx, self.val_idx = data.train_idx.astype(np.int64), data.val_idx.astype(np.int64)
+        # Training accuracy is the kept policy's on these rows, spread evenly over the training split
+        # (all of them up to TRAIN_PROBE): the same network and unmirrored rows as validation's.
+        spread = np.linspace(0, len(self.train_idx) - 1, min(len(self.train_idx), TRAIN_PROBE))
+        self.train_probe = self.train_idx[np.unique(spread.round().astype(np.int64))]
         previous = np.full(len(nxt), -1, dtype=np.int64)
         has_next = nxt >= 0
         previous[nxt[has_next]] = data.actions[has_next]
@@ -174,7 +185,9 @@ class Trainer:
             with torch.no_grad():
                 next_obs, next_actions = self._batch(self.next_index[idx], mirror)
                 q_next = self.target(next_obs).gather(1, next_actions[:, None]).squeeze(1)
-            critic_loss = critic_td_loss(q, q_next, actions, self.rewards[idx], self.done[idx], self.gamma)
+            critic_loss = critic_td_loss(
+                q, q_next, actions, self.rewards[idx], self.done[idx], self.gamma, self.has_target[idx]
+            )
             self.critic_opt.zero_grad(set_to_none=True)
             critic_loss.backward()
             self.critic_opt.step()
@@ -222,22 +235,28 @@ class Trainer:
                 on_batch(b + 1, n_batches)
         seconds = time.perf_counter() - start
         s = (sums / rows).tolist()
-        out = {"loss": s[0], "train_acc": s[4], "mean_weight": s[2], "filtered_share": s[3]}
+        out = {"loss": s[0], "train_acc_running": s[4], "mean_weight": s[2], "filtered_share": s[3]}
         if self.critic is not None:
             out["critic_loss"] = s[1]
         return out | {"epoch_seconds": seconds, "updates_per_s": n_batches / max(seconds, 1e-9)}
 
+    def validate(self) -> dict:
+        """The kept policy's accuracy on the training rows (a fixed spread of them) and on validation."""
+        val_acc, val_loss = self._score(self.val_idx)
+        return {"train_acc": self._score(self.train_probe)[0], "val_acc": val_acc, "val_loss": val_loss}
+
     @torch.no_grad()
-    def validate(self, chunk: int = 4096) -> dict:
+    def _score(self, rows_np: np.ndarray, chunk: int = 4096) -> tuple[float, float]:
+        """Accuracy and mean negative log-likelihood of the kept (averaged) policy on ``rows_np``."""
         self.averaged.eval()
-        idx = torch.from_numpy(self.val_idx).to(self.device)
+        idx = torch.from_numpy(rows_np).to(self.device)
         correct, nll = 0.0, 0.0
         for i in range(0, len(idx), chunk):
             rows = idx[i : i + chunk]
             logits, actions = self.averaged(self.obs[rows]), self.actions[rows]
             correct += float((logits.argmax(1) == actions).sum())
             nll += float(bc_loss(logits, actions)) * len(rows)
-        return {"val_acc": correct / len(idx), "val_loss": nll / len(idx)}
+        return correct / len(idx), nll / len(idx)
 
     def fit(
         self,
@@ -356,8 +375,12 @@ class Trainer:
 def _check_finite(metrics: dict, epoch: int) -> None:
     bad = {k: v for k, v in metrics.items() if not np.isfinite(v)}
     if bad:
+        kept = (
+            "the last good checkpoint is last.pt of the previous epoch"
+            if epoch > 1
+            else "nothing was kept: it diverged in its first epoch"
+        )
         raise GuidepipeError(
             f"training diverged in epoch {epoch}: {', '.join(f'{k}={v}' for k, v in bad.items())}. "
-            "Lower train.lr (or model.critic_lr / model.beta for AFBC) and train again; the last good "
-            "checkpoint is last.pt of the previous epoch."
+            f"Lower train.lr (or model.critic_lr / model.beta for AFBC) and train again; {kept}."
         )

@@ -67,3 +67,21 @@ def test_augmented_training_is_deterministic_and_resumes_exactly(tmp_path):
             strict=True,
         ):
             assert torch.equal(x, y) and torch.equal(x, z)
+
+
+def test_afbc_that_keeps_every_row_trains_exactly_bc_on_the_same_mirrors(tmp_path):
+    """BC is AFBC with f = 1 (DESIGN.md 6): the critic's initialisation must not move the mirrors."""
+    data = lidar_like_data()
+    policies = {}
+    for name, overrides in {
+        "bc": {"filter": "none"},
+        "afbc-32": {"filter": "exp", "beta": 0.0},
+        "afbc-64": {"filter": "exp", "beta": 0.0, "critic_width": 64},
+    }.items():
+        model, train = configs(epochs=2, **overrides)
+        trainer = Trainer(data, model, train, gamma=0.99, meta=META)
+        trainer.fit(tmp_path / name)
+        policies[name] = trainer.policy.state_dict()
+    for name in ("afbc-32", "afbc-64"):
+        for key, weights in policies["bc"].items():
+            assert torch.equal(policies[name][key], weights), (name, key)

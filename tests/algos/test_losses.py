@@ -51,6 +51,18 @@ def test_critic_td_loss_by_hand():
     assert critic_td_loss(q, q_next, actions, rewards, terminal, gamma=0.5).item() == pytest.approx(5.0)
 
 
+def test_critic_td_loss_leaves_out_rows_without_a_target():
+    q = torch.tensor([[1.0, 2.0, 3.0, 4.0, 5.0], [0.0] * 5, [4.0] * 5])
+    actions = torch.tensor([2, 0, 1])
+    rewards = torch.tensor([1.0, -1.0, -0.01])
+    terminal = torch.tensor([False, True, False])
+    q_next = torch.tensor([10.0, 7.0, 0.0])
+    has_target = torch.tensor([True, True, False])  # the third: a timed-out game's last row
+    # the first two rows as above ((9 + 1) / 2); the third, whatever its error, counts for nothing
+    loss = critic_td_loss(q, q_next, actions, rewards, terminal, 0.5, has_target)
+    assert loss.item() == pytest.approx(5.0)
+
+
 def test_critic_td_loss_does_not_backpropagate_into_the_target():
     q = torch.zeros(2, 5, requires_grad=True)
     q_next = torch.ones(2, requires_grad=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +58,22 @@ def test_last_row_of_an_episode_does_not_bootstrap():
     model, train = configs()
     trainer = Trainer(data, model, train, gamma=0.99)
     assert trainer.done.tolist() == [0.0, 0.0, 1.0, 1.0]
+    # and they have no TD target: nothing records what came after a timeout
+    assert trainer.has_target.tolist() == [True, True, False, False]
+
+
+def test_a_batch_of_timed_out_last_rows_leaves_the_critic_as_it_was():
+    data = chain_data()
+    last = np.flatnonzero((data.next_index < 0) & (data.actions == 1))
+    data.terminal[last] = False  # s2 -a1-> ends by timeout: its future is not recorded
+    model, train = configs()
+    trainer = Trainer(data, model, train, gamma=0.99)
+    before = copy.deepcopy(trainer.critic.state_dict())
+    trainer.update(torch.from_numpy(last))  # taken as terminal, this would train Q(s2, 1) toward 1
+    for key, weights in trainer.critic.state_dict().items():
+        assert torch.equal(weights, before[key]), key
+    trainer.update(torch.arange(len(trainer.actions)))  # the other rows still train it
+    assert any(not torch.equal(w, before[k]) for k, w in trainer.critic.state_dict().items())
 
 
 def test_bc_beats_the_majority_class(tmp_path):
@@ -277,3 +294,17 @@ def test_keyframes_are_the_rows_where_the_demonstrator_changed_its_action(tmp_pa
         runs.append(_weights(trained))
     assert all(torch.equal(a, b) for a, b in zip(runs[0], runs[2], strict=True))
     assert not all(torch.equal(a, b) for a, b in zip(runs[0], runs[1], strict=True))  # the weights act
+
+
+def test_training_accuracy_is_the_kept_policys_on_the_training_rows(tmp_path):
+    data = classification_data(n=600)
+    model, train = configs(filter="none", epochs=3, ema=0.99)
+    trainer = Trainer(data, model, train, gamma=0.99)
+    history = trainer.fit(tmp_path).history
+    with torch.no_grad():
+        predicted = trainer.averaged(torch.from_numpy(data.obs[data.train_idx])).argmax(1).numpy()
+    expected = float((predicted == data.actions[data.train_idx]).mean())
+    assert history[-1]["train_acc"] == pytest.approx(expected)
+    # the running figure over the epoch's batches is the trained network's, kept beside it
+    assert 0.0 <= history[-1]["train_acc_running"] <= 1.0
+    assert history[-1]["train_acc"] != history[-1]["train_acc_running"]
