@@ -46,23 +46,23 @@ def sections(cfg: DictConfig, names: tuple[str, ...]) -> dict[str, Any]:
         out["collect"]["path"] = canonical_input(cfg, out["collect"]["path"])
     importing = "collect" in out and out["collect"].get("source") == "import"
     if "collect_human" in out and importing:  # recorded games have no human model; features use none
-        out["collect_human"] = _schema_defaults("collect_human")
+        out["collect_human"] = schema_defaults("collect_human")
     if "collect_human" in out:  # the human of the collected games plays on collect_env
         out["collect_human"] = resolved_human(out["collect_human"], cfg.collect_env.step_size)
     if "repr" in out:
         out["repr"] = _used_repr_options(out["repr"])
     if "collect_env" in out:  # read by no stage that makes data: scripted games end at collect.max_steps
-        out["collect_env"]["max_steps"] = _schema_defaults("collect_env")["max_steps"]
+        out["collect_env"]["max_steps"] = schema_defaults("collect_env")["max_steps"]
     return {HASHED_NAME.get(name, name): value for name, value in out.items()}
 
 
-def _schema_defaults(section: str) -> dict[str, Any]:
+def schema_defaults(section: str) -> dict[str, Any]:
     """A section of the typed schema's defaults (a copy: callers may change it)."""
-    return copy.deepcopy(_all_schema_defaults()[section])
+    return copy.deepcopy(_allschema_defaults()[section])
 
 
 @functools.cache
-def _all_schema_defaults() -> dict[str, Any]:  # building the schema takes ~40 ms: once per process
+def _allschema_defaults() -> dict[str, Any]:  # building the schema takes ~40 ms: once per process
     from guidepipe.config import GuidepipeConfig
 
     return OmegaConf.to_container(OmegaConf.structured(GuidepipeConfig), resolve=True)
@@ -78,7 +78,7 @@ def _used_repr_options(options: dict) -> dict:
     if name not in REGISTRY:
         return options
     read = {"name", *options_read(name, options)}
-    defaults = _schema_defaults("repr")
+    defaults = schema_defaults("repr")
     return {k: (v if k in read or k not in defaults else defaults[k]) for k, v in options.items()}
 
 

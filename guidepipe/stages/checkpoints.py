@@ -19,6 +19,7 @@ TRAIN_SECTIONS = ("collect", "collect_env", "collect_human", "repr", "preprocess
 # Keys that change how a run is carried out, not what it learns.
 NOT_HASHED_TRAIN = ("resume", "force", "progress", "device", "threads")
 BC_MODEL_KEYS = ("name", "hidden", "filter")  # BC has no critic: its width and filter options do not matter
+BINARY_UNREAD = ("beta", "w_max", "normalize_advantage")
 
 
 def checkpoint_key(cfg: DictConfig) -> str:
@@ -33,10 +34,23 @@ def checkpoint_key(cfg: DictConfig) -> str:
     # raw data has one (scripted games, not recordings)
     parts["versions"] = {"features_schema": SCHEMA_VERSION}
     parts["versions"].update({k: v for k, v in raw_config(cfg).items() if k == "simulator"})
+    _hold_unread_at_defaults(cfg, parts)
     if cfg.model.filter == "none":
         parts["model"] = {k: v for k, v in parts["model"].items() if k in BC_MODEL_KEYS}
         return f"bc-{cfg.repr.name}-{digest(parts)}"
     return f"{cfg.model.name}-w{cfg.model.critic_width}-{cfg.repr.name}-{digest(parts)}"
+
+
+def _hold_unread_at_defaults(cfg: DictConfig, parts: dict) -> None:
+    """Settings the training does not read, at the schema's defaults, so they address nothing (a
+    sweep over ``model.beta`` with the binary filter trained one model three times)."""
+    from guidepipe.data.keys import schema_defaults
+
+    if cfg.model.filter == "binary":  # 1[A > 0]: no temperature, no cap, and scaling keeps the sign
+        defaults = schema_defaults("model")
+        parts["model"].update({k: defaults[k] for k in BINARY_UNREAD})
+    if cfg.repr.name != "lidar":  # only lidar features have mirrors (representations.symmetry)
+        parts["train"]["augment"] = schema_defaults("train")["augment"]
 
 
 def checkpoint_dir(cfg: DictConfig) -> Path:

@@ -123,6 +123,20 @@ def test_checkpoint_key_follows_what_changes_the_result(compose_cfg):
     bc = _changed(base, **{"model.name": "bc", "model.filter": "none"})
     assert train.checkpoint_key(bc).startswith("bc-world-")
     assert train.checkpoint_key(_changed(bc, **{"model.critic_width": 512})) == train.checkpoint_key(bc)
+    # world features have no mirrors: train.augment changes nothing there
+    assert train.checkpoint_key(_changed(base, **{"train.augment": False})) == key
+    lidar = _changed(base, **{"repr.name": "lidar"})
+    assert train.checkpoint_key(_changed(lidar, **{"train.augment": False})) != train.checkpoint_key(lidar)
+
+
+def test_the_binary_filter_is_addressed_without_the_options_it_does_not_read(compose_cfg):
+    binary = _changed(compose_cfg(*FAST, stage="train"), **{"model.filter": "binary"})
+    key = train.checkpoint_key(binary)
+    for unread in ({"model.beta": 5.0}, {"model.w_max": 3.0}, {"model.normalize_advantage": True}):
+        assert train.checkpoint_key(_changed(binary, **unread)) == key, unread
+    assert train.checkpoint_key(_changed(binary, **{"model.critic_lr": 1e-2})) != key
+    exp = _changed(binary, **{"model.filter": "exp"})
+    assert train.checkpoint_key(_changed(exp, **{"model.beta": 5.0})) != train.checkpoint_key(exp)
 
 
 def test_interrupted_stage_resumes_to_the_uninterrupted_result(compose_cfg, tmp_path, monkeypatch):
