@@ -242,25 +242,26 @@ def find_games(directory: Path, limit: int = 0) -> list[GameFiles]:
     maps = _numbered(directory, MAP_RE, "map_data")
     if not games:
         raise GuidepipeError(f"{directory} holds no game_data_NN.csv files; check collect.path.")
-    orphans = sorted(set(maps) - set(games))
-    if orphans:
-        raise GuidepipeError(
-            f"{maps[orphans[0]]} has no game file beside it (game_data_{_id(maps[orphans[0]], MAP_RE)}.csv); "
-            "add the game or remove the map file."
-        )
-    for n, game in games.items():
-        if n not in maps:
-            raise GuidepipeError(
-                f"{directory / f'map_data_{_id(game, GAME_RE)}.csv'} is missing; {game.name} needs its map "
-                "file beside it. Add it or remove the game file."
-            )
     if limit > len(games):
         raise GuidepipeError(
             f"collect.games={limit}, but {directory} holds {len(games)} games; import them all with "
             f"collect.games=0 or give at most {len(games)}."
         )
-    found = [GameFiles(n, games[n], maps[n]) for n in sorted(games)]
-    return found[:limit] if limit > 0 else found
+    # the pairs that are read (a broken pair beyond collect.games is not, as a broken game there is not)
+    numbers = sorted(set(games) | set(maps))
+    read = numbers if limit <= 0 else [n for n in numbers if n <= sorted(games)[limit - 1]]
+    for n in read:
+        if n not in games:
+            raise GuidepipeError(
+                f"{maps[n]} has no game file beside it (game_data_{_id(maps[n], MAP_RE)}.csv); "
+                "add the game or remove the map file."
+            )
+        if n not in maps:
+            raise GuidepipeError(
+                f"{directory / f'map_data_{_id(games[n], GAME_RE)}.csv'} is missing; {games[n].name} needs its "
+                "map file beside it. Add it or remove the game file."
+            )
+    return [GameFiles(n, games[n], maps[n]) for n in read]
 
 
 def read_map(path: Path, params: EnvParams) -> tuple[np.ndarray, np.ndarray]:
@@ -401,6 +402,24 @@ def check_positions(g: pd.DataFrame, path: Path, params: EnvParams) -> None:
             )
 
 
+def check_leash(g: pd.DataFrame, path: Path, params: EnvParams) -> None:
+    """The players of a recording are never farther apart than a stretched leash: the 80 recordings
+    here reach 52.8 with a leash of 50 (a frame's two moves before the leash pulls), so the bound is
+    the off-map one, 1.2 leash lengths. Farther means another leash length, or P1/P2 columns that
+    are not one game's two players."""
+    apart = np.hypot(g["P1_X"] - g["P2_X"], g["P1_Y"] - g["P2_Y"]).to_numpy()
+    bound = OFF_MAP_LEASHES * params.leash
+    far = np.flatnonzero(apart > bound)
+    if far.size:
+        k = int(far[0])
+        raise GuidepipeError(
+            f"{path} {_line(k)}: the guide (P1) and the human (P2) are {apart[k]:.1f} apart, more than "
+            f"{OFF_MAP_LEASHES:g} leash lengths ({bound:g}; collect_env.leash={params.leash:g}), which a leash "
+            "of that length never allows. If the games were recorded with a longer leash, set collect_env.leash "
+            "to its length; else check the P1/P2 columns, or fix or remove the game."
+        )
+
+
 def first_inside(points: np.ndarray, radius: float, obstacles: np.ndarray) -> int | None:
     """Index of the first of ``points`` (n,2) whose disc of ``radius`` overlaps one of ``obstacles``
     (K,4); None if none does (or there are no obstacles)."""
@@ -411,7 +430,22 @@ def first_inside(points: np.ndarray, radius: float, obstacles: np.ndarray) -> in
     return int(np.flatnonzero(inside)[0]) if inside.any() else None
 
 
+def _first_centre_inside(points: np.ndarray, rects: np.ndarray) -> int | None:
+    """Index of the first of ``points`` (n,2) inside one of ``rects`` (K,4), None if none is."""
+    x, y = points[:, :1], points[:, 1:]
+    x0, y0, w, h = (rects[:, i] for i in range(4))
+    inside = ((x >= x0) & (x <= x0 + w) & (y >= y0) & (y <= y0 + h)).any(axis=1)
+    return int(np.flatnonzero(inside)[0]) if inside.any() else None
+
+
+def _shrunk(obstacles: np.ndarray, by: float) -> np.ndarray:
+    """Obstacles (K,4) shrunk by ``by`` on every side (those smaller than that dropped)."""
+    inner = obstacles + np.array([by, by, -2 * by, -2 * by])
+    return inner[(inner[:, 2] > 0) & (inner[:, 3] > 0)]
+
+
 def check_map_fit(
+    robot: np.ndarray,
     human: np.ndarray,
     success: bool,
     goal: np.ndarray,
@@ -421,7 +455,7 @@ def check_map_fit(
     map_path: Path | None,
 ) -> None:
     """A recorded game fits its map: the human (positions (n,2), one per row) never stands inside an
-    obstacle, is not inside the goal before the last row and, in a game that ends at the goal, is
+    obstacle (nor the guide wholly inside one), is not inside the goal before the last row and, in a game that ends at the goal, is
     inside it on the last row. In the 80 shared games the human's disc at most touches an obstacle,
     stands 10.8-12.4 from the goal centre on a success's last row and at least 12.53 before it
     (goal radius 12.5), so half a unit of slack refuses only a game on another game's map (or a map
@@ -436,6 +470,14 @@ def check_map_fit(
         raise GuidepipeError(
             f"{path} {_line(k)}: the human (P2) at ({human[k, 0]:g}, {human[k, 1]:g}) stands inside an obstacle "
             f"of {where} (player radius {params.radius:g}), which a recorded player never does. {fix}."
+        )
+    # The guide's disc never overlaps an obstacle in the 80 recordings; a drag might push it in a
+    # little, so only a guide wholly inside one (its centre a radius deep) says the map is not its own.
+    k = _first_centre_inside(robot, _shrunk(obstacles, params.radius))
+    if k is not None:
+        raise GuidepipeError(
+            f"{path} {_line(k)}: the guide (P1) at ({robot[k, 0]:g}, {robot[k, 1]:g}) stands wholly inside an "
+            f"obstacle of {where} (player radius {params.radius:g}), which a recorded guide never does. {fix}."
         )
     distance = np.linalg.norm(human - goal, axis=1)
     radius = params.goal_radius
@@ -480,6 +522,7 @@ def import_game(
     )
     check_labels(g, game_path, p2_goal)
     check_positions(g, game_path, params)
+    check_leash(g, game_path, params)
     step = params.step_size
     robot, human = g[["P1_X", "P1_Y"]].to_numpy(), g[["P2_X", "P2_Y"]].to_numpy()
     start = start_spot(g, step)
@@ -493,7 +536,8 @@ def import_game(
     robot_motion = motion_actions(robot - robot_before, step, game_path, "guide (P1)")
     human_motion = motion_actions(human - human_before, step, game_path, "human (P2)")
     if obstacles is not None and goal is not None:
-        check_map_fit(human, g["P1_ReachedGoal"].iloc[-1] == 1, goal, obstacles, params, game_path, map_path)
+        success = g["P1_ReachedGoal"].iloc[-1] == 1
+        check_map_fit(robot, human, success, goal, obstacles, params, game_path, map_path)
 
     robot_action = g["P1_Direction"].to_numpy().astype(np.int8)
     codes = g["P2_Direction"].to_numpy().astype(int)

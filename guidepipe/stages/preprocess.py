@@ -13,6 +13,7 @@ from __future__ import annotations
 import re
 import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -63,22 +64,22 @@ def load_raw(cfg: DictConfig) -> RawDataset:
             f"was made with, or collect this one under its own name: `{renamed} collect.name=<new name>` and pass "
             "the same collect.name to preprocess."
         )
-    _check_recordings_unchanged(cfg, raw)
+    check_recordings_unchanged(cfg, raw.path, raw.manifest)
     return raw
 
 
-def _check_recordings_unchanged(cfg: DictConfig, raw: RawDataset) -> None:
+def check_recordings_unchanged(cfg: DictConfig, raw_path: Path, manifest: dict) -> None:
     """An import is refused once its recorded files changed (when they are still there to compare)."""
-    if cfg.collect.source != "import" or not raw.manifest.get("input_hash"):
+    if cfg.collect.source != "import" or not manifest.get("input_hash"):
         return
     folder = keys.resolve_input(cfg, cfg.collect.path)
     if not folder.is_dir():
         return
     games = find_games(folder, int(cfg.collect.games))  # the games collect read
-    if input_hash(folder, games) != raw.manifest["input_hash"]:
+    if input_hash(folder, games) != manifest["input_hash"]:
         raise GuidepipeError(
-            f"the recorded games in {folder} changed after {raw.path} was imported from them. Import them again "
-            f"(delete {raw.path} and run `{keys.command('collect', cfg, raw_sections(cfg))}`), or "
+            f"the recorded games in {folder} changed after {raw_path} was imported from them. Import them again "
+            f"(delete {raw_path} and run `{keys.command('collect', cfg, raw_sections(cfg))}`), or "
             "import the new files under another collect.name to keep both."
         )
 

@@ -103,6 +103,7 @@ def _history(last: Path) -> list[dict]:
 def run(cfg: DictConfig, tracker) -> dict:
     from guidepipe.data.processed import load_processed
 
+    _recordings_unchanged(cfg)
     stable = checkpoint_dir(cfg)
     force = bool(cfg.train.get("force", False))
     usable = (stable / "best.pt").exists() and not force and best_loads(stable / "best.pt")
@@ -128,6 +129,18 @@ def run(cfg: DictConfig, tracker) -> dict:
         if created and stable.is_dir() and not any(stable.iterdir()):
             stable.rmdir()  # a failed first run leaves no empty checkpoint folder (a last.pt is kept for resume)
         raise
+
+
+def _recordings_unchanged(cfg: DictConfig) -> None:
+    """Recordings edited after their import are refused here as by preprocess (a model of the old
+    import would be reused or trained without a word); ``collect`` imports them again."""
+    from guidepipe.data import keys
+    from guidepipe.data.raw import read_manifest
+    from guidepipe.stages.preprocess import check_recordings_unchanged
+
+    raw = keys.raw_dir(cfg)
+    if cfg.collect.source == "import" and (raw / "manifest.json").is_file():
+        check_recordings_unchanged(cfg, raw, read_manifest(raw))
 
 
 def _train(cfg: DictConfig, tracker, dataset, run_dir: Path, stable: Path, force: bool) -> dict:

@@ -188,6 +188,12 @@ def _break(folder: Path, case: str, header: str) -> str:
         values[2], values[3] = "900", "-500"
         the_map.write_text(map_header + "\n" + ",".join(values) + "\n")
         return "map_data_01.csv, obstacle 0: the rectangle at (900, -500) of size 40 x 40 lies entirely off"
+    if case == "players farther apart than a leash":  # another leash length, or P1 of another game
+        cells = lines[1].split(",")
+        cells[0] = "150"  # the guide 98 right of the human in row 0
+        lines[1] = ",".join(cells)
+        game.write_text("\n".join(lines) + "\n")
+        return "game_data_01.csv row 0 (line 2): the guide (P1) and the human (P2) are 98.0 apart, more than 1.2 leash"
     if case == "start inside an obstacle":
         values[2:6] = ["40", "40", "30", "30"]  # covers the start spot (50, 50) of game 01
         the_map.write_text(map_header + "\n" + ",".join(values) + "\n")
@@ -202,7 +208,7 @@ BROKEN = [
     "both terminal flags", "two map rows", "goal off the map", "obstacle of negative size",
     "obstacle off the map", "start inside an obstacle", "players apart at the start", "only P2_ReachedGoal",
     "a success far from its goal", "human inside an obstacle", "human in the goal before the end",
-    "separator hint line", "dangling link", "row of commas inside the game",
+    "separator hint line", "dangling link", "row of commas inside the game", "players farther apart than a leash",
 ]  # fmt: skip
 
 
@@ -345,6 +351,20 @@ def test_preprocess_refuses_an_import_whose_recordings_changed(games, compose_cf
         preprocess.run(cfg, NullTracker())
 
 
+def test_train_refuses_an_import_whose_recordings_changed_as_preprocess_does(games, compose_cfg):
+    from guidepipe.stages import preprocess, train
+
+    cfg = compose_cfg(
+        "collect=import", f"collect.path={games}", "repr=world", "model=bc", "train.epochs=1", stage="train"
+    )
+    collect.run(cfg, NullTracker())
+    preprocess.run(cfg, NullTracker())
+    game = games / "game_data_00.csv"
+    game.write_text(game.read_text().replace("12:00:00", "12:00:01", 1))
+    with pytest.raises(GuidepipeError, match="changed after .* was imported from them"):
+        train.run(cfg, NullTracker())  # it trained (or reused a model) on the old import without a word
+
+
 def test_collect_games_imports_the_first_recorded_games(games, compose_cfg):
     frames, maps, summary = import_recordings(games, PARAMS, limit=1)
     assert summary["games"] == 1 and set(frames.episode) == {0} and len(maps) == 1
@@ -356,19 +376,19 @@ def test_collect_games_imports_the_first_recorded_games(games, compose_cfg):
 
 def test_a_partial_import_is_not_refused_as_changed(games, compose_cfg):
     from guidepipe.data.raw import read_raw
-    from guidepipe.stages.preprocess import _check_recordings_unchanged
+    from guidepipe.stages.preprocess import check_recordings_unchanged
 
     cfg = compose_cfg("collect=import", f"collect.path={games}", "collect.games=1", stage="preprocess")
     raw = read_raw(collect.run(cfg, NullTracker())["path"])
     game = games / "game_data_01.csv"  # a game the partial import did not read
     game.write_text(game.read_text().replace("12:00:00", "12:00:01", 1))
     assert "12:00:01" in game.read_text()
-    _check_recordings_unchanged(cfg, raw)  # no error: the game it read is unchanged
+    check_recordings_unchanged(cfg, raw.path, raw.manifest)  # no error: the game it read is unchanged
     (games / "game_data_00.csv").write_text(
         (games / "game_data_00.csv").read_text().replace("12:00:00", "12:00:02", 1)
     )
     with pytest.raises(GuidepipeError, match="changed after"):
-        _check_recordings_unchanged(cfg, raw)
+        check_recordings_unchanged(cfg, raw.path, raw.manifest)
 
 
 def test_file_names_in_upper_case_pair_up_as_in_lower_case(recorded, tmp_path):
@@ -410,6 +430,31 @@ def test_a_guide_a_leash_beyond_a_human_off_the_map_is_a_real_game(recorded, tmp
     recorded.write_game(tmp_path / "rec", 0, rows, success=False)
     frames, _, summary = import_recordings(tmp_path / "rec", PARAMS)
     assert frames.robot_y.max() == 350 and frames.human_collision.iloc[-1]  # the state before the last row
+
+
+def test_a_guide_wholly_inside_an_obstacle_means_another_games_map(recorded, tmp_path):
+    walk = [(1, None, 0, 4, None, 0)] * 15  # the guide walks 30 right of the idle human at (100, 100)
+    rows = recorded.game_rows((100, 100), [*walk, (4, None, 0, 3, (0, 0), 1)])  # then the human collides
+    on_the_path = (118, 90, 24, 20)  # the guide's centre (130, 100) is 10 deep; the human is 18 clear
+    recorded.write_game(tmp_path / "rec", 0, rows, obstacles=[on_the_path, (300, 200, 40, 40)], success=False)
+    with pytest.raises(
+        GuidepipeError, match=r"row 11 \(line 13\): the guide \(P1\) at \(124, 100\) stands wholly"
+    ):
+        import_recordings(tmp_path / "rec", PARAMS)
+    touching = (133, 90, 24, 20)  # the guide's disc reaches 2 into it at the end: a drag can do that
+    recorded.write_game(tmp_path / "rec", 0, rows, obstacles=[touching, (300, 200, 40, 40)], success=False)
+    assert len(import_recordings(tmp_path / "rec", PARAMS)[0]) == len(rows)
+
+
+def test_a_broken_pair_beyond_collect_games_is_not_read(recorded_games, recorded):
+    (recorded_games / "map_data_02.csv").write_text((recorded_games / "map_data_01.csv").read_text())
+    assert import_recordings(recorded_games, PARAMS, limit=2)[2]["games"] == 2
+    with pytest.raises(GuidepipeError, match="map_data_02.csv has no game file beside it"):
+        import_recordings(recorded_games, PARAMS)
+    (recorded_games / "map_data_02.csv").unlink()
+    (recorded_games / "map_data_00.csv").unlink()  # a broken pair among the games read still is refused
+    with pytest.raises(GuidepipeError, match="map_data_00.csv is missing"):
+        import_recordings(recorded_games, PARAMS, limit=1)
 
 
 def test_the_name_suggested_for_changed_recordings_is_new_each_time(recorded, compose_cfg, tmp_path):
