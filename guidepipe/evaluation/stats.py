@@ -40,7 +40,12 @@ def paired_difference_of_counts(
     l1, u1 = wilson_interval(both + only_a, n, z)
     l2, u2 = wilson_interval(both + only_b, n, z)
     denom = (both + only_a) * (only_b + neither) * (both + only_b) * (only_a + neither)
-    phi = (both * neither - only_a * only_b) / math.sqrt(denom) if denom > 0 else 0.0
+    # Newcombe's correlation with his continuity correction (method 10 as published): without it, two
+    # agents that agree on every game get phi = 1 and an interval as wide as the Wilson interval's
+    # asymmetry, zero at 50% success.
+    association = both * neither - only_a * only_b
+    corrected = association - n / 2 if association > n / 2 else min(association, 0.0)
+    phi = corrected / math.sqrt(denom) if denom > 0 else 0.0
     delta = p1 - p2
     lower = delta - math.sqrt(max((p1 - l1) ** 2 - 2 * phi * (p1 - l1) * (u2 - p2) + (u2 - p2) ** 2, 0.0))
     upper = delta + math.sqrt(max((u1 - p1) ** 2 - 2 * phi * (u1 - p1) * (p2 - l2) + (p2 - l2) ** 2, 0.0))

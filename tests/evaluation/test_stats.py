@@ -45,6 +45,21 @@ def test_paired_difference_of_identical_agents_is_zero_and_narrower_than_unpaire
     assert high - low < high_ind - low_ind
 
 
+def test_agents_that_agree_on_every_game_keep_an_interval_whatever_their_success():
+    """Newcombe's continuity-corrected correlation: with phi = 1 the width was the Wilson interval's
+    asymmetry, zero at 50% and wider at 98% than at 72% (a lookahead that replaced no move)."""
+    widths = {}
+    for wins in (100, 144, 184, 196):
+        a = np.arange(200) < wins
+        delta, low, high = paired_difference(a, a)
+        assert delta == 0 and low < 0 < high
+        widths[wins] = high - low
+    assert min(widths.values()) > 0.015
+    # by hand at 100 of 200: phi = (100 * 100 - 200 / 2) / 100 ** 2 = 0.99
+    low, _ = wilson_interval(100, 200)
+    assert widths[100] / 2 == pytest.approx(math.sqrt(2 * (0.5 - low) ** 2 * (1 - 0.99)))
+
+
 def _walk(points, repeat):
     return np.array([points[i % len(points)] for i in range(repeat)], dtype=float)
 
