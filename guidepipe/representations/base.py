@@ -22,9 +22,9 @@ from guidepipe.representations.history import COLUMNS, FEATURES_PER_STEP, motion
 from guidepipe.representations.route import N_FEATURES as ROUTE_FEATURES
 from guidepipe.representations.route import route_hint
 
-SCHEMA_VERSION = (
-    3  # 2: lidar rays see through the goal / human disc they start in; 3: off the map, from its border
-)
+# 2: lidar rays see through the goal / human disc they start in; 3: off the map, from its border;
+# 4: lidar rays along an obstacle's face or the border read alike on either side (exact mirrors)
+SCHEMA_VERSION = 4
 
 
 # The appended-feature options, newer than some stored metadata: missing means the default.

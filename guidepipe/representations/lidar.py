@@ -41,6 +41,7 @@ from guidepipe.representations.base import Reach, Representation
 INF = np.float32(np.inf)
 CHUNK = 1024  # states per pass: big enough to amortise numpy calls, small enough to stay in cache
 BORDER_INSET = 1e-6  # a robot off the map casts from this far inside its border
+FACE_SLACK = 1e-6  # map units rectangles are widened by in the ray test (far below a reading's resolution)
 
 
 class Lidar(Representation):
@@ -52,7 +53,9 @@ class Lidar(Representation):
     def _setup(self) -> None:
         n = self.options.n_rays
         angles = 2.0 * np.pi * np.arange(n) / n
-        self.directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+        directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+        # The rays along the axes exactly so (cos(pi/2) is 6e-17, which tilted the vertical rays)
+        self.directions = np.where(np.abs(directions) < 1e-12, 0.0, directions)
         # A tiny stand-in for exact zeros keeps every ray in one quadrant and 1/d finite.
         d = np.where(self.directions == 0.0, 1e-30, self.directions)
         self._dx = d[:, 0].astype(np.float32)
@@ -143,6 +146,10 @@ class Lidar(Representation):
         y0 = rects[..., 1] - oy[:, None]
         y1 = y0 + rects[..., 3]
         inside = np.any((x0 <= 0) & (x1 >= 0) & (y0 <= 0) & (y1 >= 0) & mask, axis=1)
+        # Rectangles are closed: a ray along a face touches it. The slabs are widened by FACE_SLACK so
+        # that a ray exactly on a face line (a recorded guide level with an obstacle's side, on integer
+        # coordinates) counts as a touch on either side, and a mirrored state reads the mirrored rays.
+        x0, y0, x1, y1 = x0 - FACE_SLACK, y0 - FACE_SLACK, x1 + FACE_SLACK, y1 + FACE_SLACK
         gap_x = np.maximum(np.maximum(x0, -x1), 0.0)
         gap_y = np.maximum(np.maximum(y0, -y1), 0.0)
         in_range = mask & (gap_x * gap_x + gap_y * gap_y <= self.options.max_range**2)
@@ -151,8 +158,10 @@ class Lidar(Representation):
             # Coordinates along the quadrant's positive directions: near and far faces of each slab.
             x_near, x_far = (x0, x1) if sx > 0 else (-x1, -x0)
             y_near, y_far = (y0, y1) if sy > 0 else (-y1, -y0)
-            wall_x = np.maximum(width - ox if sx > 0 else ox, 0.0).astype(np.float32)[:, None]
-            wall_y = np.maximum(height - oy if sy > 0 else oy, 0.0).astype(np.float32)[:, None]
+            # At least BORDER_INSET: a ray along the border from a robot on it runs along the wall, it
+            # does not meet it (0 * the 1e30 of an axis ray's other component would read 0).
+            wall_x = np.maximum(width - ox if sx > 0 else ox, BORDER_INSET).astype(np.float32)[:, None]
+            wall_y = np.maximum(height - oy if sy > 0 else oy, BORDER_INSET).astype(np.float32)[:, None]
             acc = wall_x * inv_x
             np.minimum(acc, wall_y * inv_y, out=acc)
             ahead = in_range & (x_far >= 0) & (y_far >= 0)

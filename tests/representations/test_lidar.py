@@ -212,3 +212,42 @@ def test_vectorized_matches_reference_with_odd_ray_count_and_padding():
     rep = build(ReprConfig(name="lidar", n_rays=37, max_range=90.0), params)
     expected = np.stack([reference(params, state, i, n_rays=37, max_range=90.0).ravel() for i in range(30)])
     np.testing.assert_allclose(rep(state)[:, : 3 * 37], expected, atol=2e-5)
+
+
+def test_rays_along_a_face_or_the_border_read_alike_on_either_side():
+    """A recorded guide often stands level with an obstacle's side (integer coordinates). The
+    vertical rays were tilted by cos(pi/2) = 6e-17, so one side's ray touched the face and the other's
+    missed it, and a mirrored state did not read the mirrored rays. Both touch, as in the reference."""
+    rep, rect = lidar(), [(100.0, 100.0, 50.0, 50.0)]
+    for robot, ray in (((100.0, 50.0), DOWN_RAY), ((150.0, 50.0), DOWN_RAY), ((100.0, 200.0), UP_RAY),
+                       ((150.0, 200.0), UP_RAY), ((50.0, 100.0), RIGHT_RAY), ((50.0, 150.0), RIGHT_RAY),
+                       ((200.0, 100.0), LEFT_RAY), ((200.0, 150.0), LEFT_RAY)):  # fmt: skip
+        state = one_state(robot=robot, rects=rect)
+        dist, _ = channels(rep, state)
+        assert dist[2, ray] == pytest.approx(50.0, abs=1e-3), (robot, ray)
+        axis_rays = [RIGHT_RAY, DOWN_RAY, LEFT_RAY, UP_RAY]
+        expected = reference(PARAMS, state, 0)[:, axis_rays] * R
+        np.testing.assert_allclose(dist[:, axis_rays], expected, atol=2e-3)
+    # on the map's border a ray along it runs along the wall: it reads the wall ahead, not 0
+    for robot in ((0.0, 150.0), (400.0, 150.0)):
+        dist, _ = channels(rep, one_state(robot=robot))
+        assert dist[2, UP_RAY] == dist[2, DOWN_RAY] == pytest.approx(R), robot
+
+
+def test_a_mirrored_recording_like_state_reads_the_mirrored_rays():
+    from guidepipe.representations.symmetry import lidar_symmetries
+
+    rep = lidar()
+    rects = [(100.0, 100.0, 50.0, 50.0), (250.0, 40.0, 30.0, 60.0)]
+    robots = [(x, y) for x in (100.0, 150.0, 250.0, 280.0, 0.0) for y in (40.0, 100.0, 150.0, 300.0)]
+    mirror_x = lidar_symmetries(N)[2]  # left-right: x -> 400 - x
+    for robot in robots:
+        state = one_state(robot=robot, human=(robot[0] + 20, robot[1]), goal=(330.0, 250.0), rects=rects)
+        mirrored = one_state(
+            robot=(400 - robot[0], robot[1]), human=(380 - robot[0], robot[1]), goal=(70.0, 250.0),
+            rects=[(400 - x - w, y, w, h) for x, y, w, h in rects],
+        )  # fmt: skip
+        index, sign, _ = mirror_x
+        np.testing.assert_allclose(
+            rep(mirrored)[0], rep(state)[0][index] * sign, atol=1e-6, err_msg=str(robot)
+        )
