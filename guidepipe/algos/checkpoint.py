@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import sys
 from pathlib import Path
 
 import torch
@@ -34,8 +35,26 @@ def atomic_save(obj: dict, path: Path) -> None:
     # Through a file object: torch names the zip's records after a path it is given (here the
     # temporary name, with the pid), so the same training would not give the same bytes.
     with open(tmp, "wb") as f:
-        torch.save(obj, f)
+        torch.save(canonical(obj), f)
     os.replace(tmp, path)
+
+
+def canonical(obj):
+    """``obj`` with every string interned, so equal strings are one object wherever they came from.
+
+    Pickle writes a string once per object and refers back to it after: the strings of state dicts
+    read back from last.pt (a resumed run) are other objects than those of a fresh run, and the same
+    weights gave other bytes, which evaluate (it hashes best.pt) took for another model."""
+    if isinstance(obj, str):
+        return sys.intern(obj)
+    if isinstance(obj, dict):
+        out = type(obj)((canonical(k), canonical(v)) for k, v in obj.items())
+        if hasattr(obj, "_metadata"):  # a state dict's module versions, read by load_state_dict
+            out._metadata = canonical(obj._metadata)
+        return out
+    if isinstance(obj, list | tuple):
+        return type(obj)(canonical(v) for v in obj)
+    return obj
 
 
 def load_checkpoint(path: str | Path, device: str | torch.device = "cpu") -> dict:

@@ -278,7 +278,6 @@ class Trainer:
                 self.best_policy = copy.deepcopy(self.averaged.state_dict())
                 if self.critic is not None:
                     self.best_critic = copy.deepcopy(self.critic.state_dict())
-                atomic_save(self.checkpoint(best=True), run_dir / "best.pt")
             else:
                 self.bad_epochs += 1
             self.stopped = patience > 0 and self.bad_epochs >= patience
@@ -288,8 +287,9 @@ class Trainer:
                 atomic_save(last, folder / "last.pt")
             if on_epoch is not None:
                 on_epoch(metrics)
-        if not (run_dir / "best.pt").exists():  # resumed after the best epoch: rebuild it from last.pt
-            atomic_save(self.checkpoint(best=True), run_dir / "best.pt")
+        # Written when training ends, not at each better epoch: a best.pt is a finished training (an
+        # interrupted run's folder holds last.pt only, which evaluate refuses to play).
+        atomic_save(self.checkpoint(best=True), run_dir / "best.pt")
         return FitResult(
             self.best_val_acc, self.best_epoch, self.epoch, self.stopped,
             run_dir / "best.pt", run_dir / "last.pt", list(self.history),

@@ -119,6 +119,8 @@ def run(cfg: DictConfig, tracker) -> dict:
             print(f"note: train.resume=true: the training in {stable} has finished; nothing to resume.")
         return _skip(cfg, tracker, stable)
     dataset = load_processed(cfg)
+    if force:
+        _discard_finished(stable)
     run_dir = _run_dir(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
     created = not stable.exists()
@@ -129,6 +131,14 @@ def run(cfg: DictConfig, tracker) -> dict:
         if created and stable.is_dir() and not any(stable.iterdir()):
             stable.rmdir()  # a failed first run leaves no empty checkpoint folder (a last.pt is kept for resume)
         raise
+
+
+def _discard_finished(stable: Path) -> None:
+    """A training afresh (train.force, or data changed) replaces the model: the old best.pt goes
+    before the new epochs' last.pt are written beside it, so an interrupted run is not shown as
+    the old model with the new run's history, and train.resume=true can continue it."""
+    for name in ("best.pt", "summary.json"):  # best.pt first: its presence means "complete"
+        (stable / name).unlink(missing_ok=True)
 
 
 def _recordings_unchanged(cfg: DictConfig) -> None:

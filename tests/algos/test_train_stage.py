@@ -167,6 +167,32 @@ def test_interrupted_stage_resumes_to_the_uninterrupted_result(compose_cfg, tmp_
     assert all(torch.equal(got["policy"][k], reference["policy"][k]) for k in reference["policy"])
 
 
+def test_an_interrupted_forced_training_leaves_no_finished_model_with_its_history(compose_cfg, monkeypatch):
+    """train.force=true stopped after an epoch kept the old best.pt beside the new run's last.pt: the
+    report and MLflow showed the old model with the new run's curve, and resume had nothing to do."""
+    cfg = compose_cfg(*FAST, "train.epochs=3", "train.patience=0", stage="train")
+    write_processed_like(cfg)
+    train.run(cfg, NullTracker())
+    stable = train.checkpoint_dir(cfg)
+    original = Trainer.train_epoch
+    calls = {"n": 0}
+
+    def interrupted(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(Trainer, "train_epoch", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        train.run(_changed(cfg, **{"train.force": True}), NullTracker())
+    assert not (stable / "best.pt").exists() and not (stable / "summary.json").exists()
+    assert load_checkpoint(stable / "last.pt")["epoch"] == 1
+    monkeypatch.setattr(Trainer, "train_epoch", original)
+    resumed = train.run(_changed(cfg, **{"train.resume": True}), NullTracker())
+    assert resumed["epochs"] == 3 and not resumed["skipped"]
+
+
 def test_resume_with_more_epochs_continues_the_shorter_run(compose_cfg, tmp_path, capsys):
     """train.epochs=4 train.resume=true after a 2-epoch run: the fresh 4-epoch result, the 2-epoch run kept."""
     cfg = compose_cfg(*FAST, "train.epochs=4", "train.patience=0", stage="train")

@@ -308,3 +308,30 @@ def test_training_accuracy_is_the_kept_policys_on_the_training_rows(tmp_path):
     # the running figure over the epoch's batches is the trained network's, kept beside it
     assert 0.0 <= history[-1]["train_acc_running"] <= 1.0
     assert history[-1]["train_acc"] != history[-1]["train_acc_running"]
+
+
+def test_an_interrupted_fit_leaves_no_best_pt_in_its_run_dir(tmp_path):
+    """best.pt was written at each better epoch, so an interrupted run's folder held one that
+    evaluate played as a finished model; it is written when training ends."""
+    model, train = configs(filter="none", epochs=3)
+
+    def stop_after_first(metrics):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        Trainer(classification_data(n=300), model, train, gamma=0.99).fit(tmp_path, on_epoch=stop_after_first)
+    assert (tmp_path / "last.pt").exists() and not (tmp_path / "best.pt").exists()
+
+
+def test_a_checkpoint_read_back_and_saved_again_has_the_same_bytes(tmp_path):
+    """A resumed run keeps state dicts read from last.pt; saved, they gave other bytes than a fresh
+    run's (pickle refers back to a string object it wrote, and those were other objects)."""
+    from guidepipe.algos.checkpoint import atomic_save
+
+    model, train = configs(filter="exp", epochs=1)
+    trainer = Trainer(classification_data(n=300), model, train, gamma=0.99)
+    trainer.fit(tmp_path / "run")
+    atomic_save(trainer.checkpoint(best=True), tmp_path / "a.pt")
+    trainer.best_policy = load_checkpoint(tmp_path / "a.pt")["policy"]  # as resume() sets it
+    atomic_save(trainer.checkpoint(best=True), tmp_path / "b.pt")
+    assert (tmp_path / "a.pt").read_bytes() == (tmp_path / "b.pt").read_bytes()
