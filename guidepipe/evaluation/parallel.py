@@ -59,13 +59,15 @@ def play_all(
     workers: int,
     play_shown: Callable[[Any, Suite, str], Rollout],
     shown: Callable[[int], AbstractContextManager[Callable[[int], None]]] | None = None,
+    keys: list[Key] | None = None,
 ) -> dict[Key, Outcome]:
     """Each agent's games and statistics on each suite, by (agent, suite index). With one worker the
     plays run here in order, each with ``play_shown`` (its progress bar); with more, in a pool of
     forked processes, and ``shown(plays)`` is a context (a progress bar) whose callback is told how
     many plays are over after each one. It is entered once the workers are forked: a bar's refresh
-    thread running during a fork could leave a lock taken in the children."""
-    keys = [(name, i) for i in range(len(suites)) for name in agents]
+    thread running during a fork could leave a lock taken in the children. ``keys``: only these
+    plays (the others are stored: guidepipe/stages/evaluate_plays.py)."""
+    keys = keys if keys is not None else [(name, i) for i in range(len(suites)) for name in agents]
     if workers <= 1:
         outcomes = {}
         for name, i in keys:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from functools import partial
@@ -40,6 +41,7 @@ from guidepipe.evaluation.seeds import (
 from guidepipe.files import atomic_write_text, run_dir
 from guidepipe.progress import plays_progress, step_progress
 from guidepipe.stages.evaluate_cache import cache_dir, cached_rows, copy_results, store
+from guidepipe.stages.evaluate_plays import load_play, play_dir, store_play
 from guidepipe.stages.variants import PLAN_SUFFIX, split_name
 
 PAIRED_KEYS = tuple(key for keys in PAIRED_COLUMNS.values() for key in keys)  # each with its interval
@@ -134,7 +136,7 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
             suites.append(make_suite(params, int(k), int(cfg.evaluate.games), int(cfg.evaluate.seed)))
         except NoSolvableMapError as err:
             raise no_map_error("env", "evaluate.suites", err) from err
-    played = _play_all(cfg, agents, suites)
+    played = _play_all(cfg, agents, suites, [int(k) for k in cfg.evaluate.suites])
     for i, (k, suite) in enumerate(zip(cfg.evaluate.suites, suites, strict=True)):
         rollouts = {name: played[(name, i)][0] for name in agents}
         reference = rollouts.get("baseline")
@@ -169,10 +171,29 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
     first = (train_seeds(cfg) or [None])[0]
     shown = {key: example for key, example in examples.items() if split_seed(key[0])[1] in (None, first)}
     out.mkdir(parents=True, exist_ok=True)
-    gifs = _write_gifs(out / "gifs", shown, int(cfg.evaluate.gifs))
-    _write_games(out / "games.parquet", pd.concat(games, ignore_index=True))
-    _write_results(out, cfg, results_table(rows), _learned_sources(agents), summary, [g.name for g in gifs])
+    try:
+        gifs = _write_gifs(out / "gifs", shown, int(cfg.evaluate.gifs))
+        _write_games(out / "games.parquet", pd.concat(games, ignore_index=True))
+        sources = _learned_sources(agents)
+        _write_results(out, cfg, results_table(rows), sources, summary, [g.name for g in gifs])
+    except BaseException:  # interrupted: no results.csv or games.parquet of a run without results.json
+        _remove_outputs(out)
+        raise
     return rows
+
+
+OUTPUTS = ("results.json", "results.csv", "seed_summary.csv", "games.parquet", "gifs")
+
+
+def _remove_outputs(out: Path) -> None:
+    """The files an evaluation writes into its run dir, removed (results.json first: it marks a run
+    dir as complete)."""
+    for name in OUTPUTS:
+        path = out / name
+        if path.is_dir():
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            path.unlink(missing_ok=True)
 
 
 def results_table(rows: list[dict]) -> pd.DataFrame:
@@ -182,10 +203,23 @@ def results_table(rows: list[dict]) -> pd.DataFrame:
     return pd.DataFrame(rows).reindex(columns=[*RESULTS_COLUMNS, *extra])
 
 
-def _play_all(cfg: DictConfig, agents: dict, suites: list) -> dict:
-    """Every agent on every suite, in ``evaluate.workers`` processes (guidepipe/evaluation/parallel.py)."""
-    workers = worker_count(int(cfg.evaluate.workers), len(agents) * len(suites))
-    return play_all(agents, suites, workers, _play_shown, partial(_plays_shown, workers))
+def _play_all(cfg: DictConfig, agents: dict, suites: list, obstacles: list[int]) -> dict:
+    """Every agent on every suite: the plays stored before taken as they are (evaluate.reuse), the
+    others played in ``evaluate.workers`` processes (guidepipe/evaluation/parallel.py) and stored."""
+    folders = {(name, i): play_dir(cfg, name, k) for i, k in enumerate(obstacles) for name in agents}
+    played = {}
+    if cfg.evaluate.reuse:
+        played = {key: got for key, folder in folders.items() if (got := load_play(folder)) is not None}
+    missing = [key for key in folders if key not in played]
+    if played:
+        print(f"evaluate: {len(played)} of {len(folders)} plays were played before; playing {len(missing)}")
+    if missing:
+        workers = worker_count(int(cfg.evaluate.workers), len(missing))
+        new = play_all(agents, suites, workers, _play_shown, partial(_plays_shown, workers), keys=missing)
+        for key in missing:  # in order: the same folders whatever order the workers finished in
+            store_play(folders[key], *new[key])
+        played |= new
+    return played
 
 
 @contextmanager
@@ -351,15 +385,21 @@ def _write_results(
         "seed": int(cfg.evaluate.seed),
         "learned_agents": sources,
         "gifs": gifs,
-        "rows": json.loads(table.to_json(orient="records")),
+        "rows": json_records(table),
     }
     if summary:
         frame = pd.DataFrame(summary)
         atomic_write_text(out / "seed_summary.csv", frame.to_csv(index=False))
         payload["train_seeds"] = train_seeds(cfg)
-        payload["seed_summary"] = json.loads(frame.to_json(orient="records"))
+        payload["seed_summary"] = json_records(frame)
     atomic_write_text(out / "results.json", json.dumps(payload, indent=2))
     print(f"results: {out / 'results.csv'}")
+
+
+def json_records(table: pd.DataFrame) -> list[dict]:
+    """The rows as JSON-able dicts with every figure as results.csv has it (pandas' to_json rounds to
+    10 digits) and a missing one as None."""
+    return table.astype(object).where(table.notna(), None).to_dict(orient="records")
 
 
 def _write_gifs(folder: Path, examples: dict, per_kind: int) -> list[Path]:

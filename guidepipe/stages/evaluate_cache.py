@@ -18,17 +18,16 @@ from guidepipe.evaluation.seeds import split_seed, with_train_seed
 from guidepipe.files import sha256
 from guidepipe.stages.variants import split_name
 
-# 6: one header whoever played, results.json names its GIFs; 7: checksums.json, pull-away collisions
-RESULTS_VERSION = 7
+# 6: one header whoever played, results.json names its GIFs; 7: checksums.json, pull-away collisions;
+# 8: results.json holds figures as results.csv does (not rounded to 10 digits)
+RESULTS_VERSION = 8
 CHECKSUMS = "checksums.json"  # sha256 of every other file of an entry, written last
 
 
 def cache_dir(cfg: DictConfig, agents: dict) -> Path:
     """Results are addressed by what they depend on: env, human, suites, agent settings and the
     bytes of every learned agent's checkpoint (so a retrained agent is played again)."""
-    sections = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("env", "human")}
-    sections["human"] = resolved_human(sections["human"], cfg.env.step_size)
-    sections["env"].pop("gamma", None)  # a game's return is the plain sum of its rewards: no discount
+    sections = played_on(cfg)
     # reuse and workers change how results are got, not what they are; resolved, so that
     # evaluate.seed=${seed} is addressed by the seed it names, not by its text
     sections["evaluate"] = {
@@ -38,28 +37,43 @@ def cache_dir(cfg: DictConfig, agents: dict) -> Path:
     }
     if not sections["evaluate"].get("train_seeds"):
         sections["evaluate"].pop("train_seeds", None)  # results from before the key existed stay valid
-    sections["agent"] = {
-        "names": list(agents),
-        "greedy": cfg.agent.greedy,
-        "temperature": cfg.agent.temperature,
-        "loop_breaking": cfg.agent.loop_breaking,
-    }
-    if any(split_name(split_seed(name)[0])[1] for name in agents):
-        # results 2: rows with lookahead carry diff_vs_plain; 3: and lookahead_searched/replaced_rate
-        sections["agent"]["plan"] = OmegaConf.to_container(cfg.agent.plan, resolve=True) | {"results": 3}
+    sections["agent"] = {"names": list(agents), **agent_settings(cfg, agents)}
     sections["results_version"] = RESULTS_VERSION  # results made before a new column are played again
     sections["simulator"] = SIMULATOR_VERSION  # games played by older rules are played again
     if sections["evaluate"].get("train_seeds"):
         # 2: interval floors as if the seeds' games were independent; 3: every column has its mean
         sections["seed_stats"] = 3
-    sections["checkpoints"] = {}
-    for name in agents:
-        base, seed = split_seed(name)
-        seeded = cfg if seed is None else with_train_seed(cfg, seed)
-        path = checkpoint_for(seeded, base) if name not in ("baseline", "oracle") else None
-        if path is not None and path.exists():
-            sections["checkpoints"][name] = sha256(path)
+    sections["checkpoints"] = {name: sha for name in agents if (sha := checkpoint_sha(cfg, name))}
     return Path(cfg.paths.root) / cfg.paths.outputs / "evaluate" / "cache" / digest(sections)
+
+
+def played_on(cfg: DictConfig) -> dict:
+    """The env and human the games are played on, as addresses hold them."""
+    sections = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("env", "human")}
+    sections["human"] = resolved_human(sections["human"], cfg.env.step_size)
+    sections["env"].pop("gamma", None)  # a game's return is the plain sum of its rewards: no discount
+    return sections
+
+
+def agent_settings(cfg: DictConfig, names) -> dict:
+    """The agent section's settings that change how ``names`` play."""
+    settings = {
+        "greedy": cfg.agent.greedy,
+        "temperature": cfg.agent.temperature,
+        "loop_breaking": cfg.agent.loop_breaking,
+    }
+    if any(split_name(split_seed(name)[0])[1] for name in names):
+        # results 2: rows with lookahead carry diff_vs_plain; 3: and lookahead_searched/replaced_rate
+        settings["plan"] = OmegaConf.to_container(cfg.agent.plan, resolve=True) | {"results": 3}
+    return settings
+
+
+def checkpoint_sha(cfg: DictConfig, name: str) -> str | None:
+    """The sha256 of the checkpoint learned agent ``name`` plays (None for baseline, oracle)."""
+    base, seed = split_seed(name)
+    seeded = cfg if seed is None else with_train_seed(cfg, seed)
+    path = checkpoint_for(seeded, base) if name not in ("baseline", "oracle") else None
+    return sha256(path) if path is not None and path.exists() else None
 
 
 def cached_rows(cache: Path) -> list[dict] | None:

@@ -258,3 +258,73 @@ def test_suites_with_more_obstacles_than_a_checkpoint_sees_name_the_agent(compos
         evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "run")
     assert "at most 6 obstacles" in str(err.value) and best in str(err.value)
     assert not (tmp_path / "run").exists()
+
+
+def test_another_set_of_agents_plays_only_the_plays_not_stored(compose_cfg, tmp_path, capsys):
+    """The cache was keyed by the whole agent list: adding, dropping or reordering an agent replayed
+    every agent. Plays are kept one by one; the figures are those of playing all."""
+    import pandas as pd
+
+    common = ("evaluate.suites=[0,1]", "evaluate.games=8", "evaluate.gifs=0")
+    both = compose_cfg("agent.agents=[baseline,oracle]", *common, stage="evaluate")
+    alone = evaluate.run(compose_cfg("agent.agents=[baseline]", *common, stage="evaluate"), NullTracker(),
+                         out_dir=tmp_path / "alone")  # fmt: skip
+    capsys.readouterr()
+    reused = evaluate.run(both, NullTracker(), out_dir=tmp_path / "both")
+    assert "2 of 4 plays were played before; playing 2" in capsys.readouterr().out
+    fresh = evaluate.run(compose_cfg("agent.agents=[baseline,oracle]", *common, "evaluate.reuse=false",
+                                     stage="evaluate"), NullTracker(), out_dir=tmp_path / "fresh")  # fmt: skip
+    assert "played before" not in capsys.readouterr().out
+    assert reused["results"] == fresh["results"]
+    assert [r for r in reused["results"] if r["agent"] == "baseline"] == alone["results"]
+    games = [pd.read_parquet(tmp_path / run / "games.parquet") for run in ("both", "fresh")]
+    assert games[0].equals(games[1])
+    evaluate.run(compose_cfg("agent.agents=[oracle,baseline]", *common, stage="evaluate"), NullTracker(),
+                 out_dir=tmp_path / "reordered")  # fmt: skip
+    assert "4 of 4 plays were played before; playing 0" in capsys.readouterr().out
+    for play in (tmp_path / "outputs" / "evaluate" / "plays").iterdir():
+        (play / "rollout.npz").write_bytes(b"damaged")
+    evaluate.run(compose_cfg("agent.agents=[oracle]", *common, stage="evaluate"), NullTracker(),
+                 out_dir=tmp_path / "damaged")  # fmt: skip
+    assert "is unusable" in capsys.readouterr().out
+
+
+def test_an_evaluate_interrupted_before_results_json_leaves_no_results_csv(
+    compose_cfg, tmp_path, monkeypatch
+):
+    """results.csv and games.parquet were left in a run dir without results.json: a program reading
+    outputs/runs/evaluate/*/results.csv took an aborted evaluation for a finished one."""
+    import pytest
+
+    written = evaluate.atomic_write_text
+
+    def interrupted_at_results_json(path, text):
+        if Path(path).name == "results.json":
+            raise KeyboardInterrupt
+        written(path, text)
+
+    monkeypatch.setattr(evaluate, "atomic_write_text", interrupted_at_results_json)
+    cfg = compose_cfg("agent.agents=[baseline]", "evaluate.suites=[0]", "evaluate.games=6", stage="evaluate")
+    with pytest.raises(KeyboardInterrupt):
+        evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "run")
+    assert sorted(p.name for p in (tmp_path / "run").iterdir()) == []
+
+
+def test_results_json_holds_the_figures_results_csv_holds(compose_cfg, tmp_path):
+    """results.json rounded to 10 digits (pandas' to_json), so successes / games != success_rate."""
+    import math
+
+    import pandas as pd
+
+    cfg = compose_cfg("agent.agents=[baseline,oracle]", "evaluate.suites=[1]", "evaluate.games=7",
+                      "evaluate.gifs=0", stage="evaluate")  # fmt: skip
+    evaluate.run(cfg, NullTracker(), out_dir=tmp_path / "run")
+    rows = json.loads((tmp_path / "run" / "results.json").read_text())["rows"]
+    table = pd.read_csv(tmp_path / "run" / "results.csv")
+    for row, (_, line) in zip(rows, table.iterrows(), strict=True):
+        assert row["success_rate"] == row["successes"] / row["games"]
+        for key, value in row.items():
+            if isinstance(value, float):
+                assert value == line[key], key
+            elif value is None:
+                assert isinstance(line[key], float) and math.isnan(line[key]), key
