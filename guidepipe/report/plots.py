@@ -60,6 +60,19 @@ def _spread(histories: list[list[dict]], metric: str) -> tuple[list[int], list, 
     return epochs, [min(v) for v in values], [sum(v) / len(v) for v in values], [max(v) for v in values]
 
 
+def _games_per_point(rows: list[dict]) -> str:
+    """``n=200 games per point``; with training seeds, what the seeded (learned) agents' points hold
+    beside the baseline's and oracle's one play each."""
+    games = "/".join(map(str, sorted({int(r["games"]) for r in rows})))
+    seeds = sorted({int(r.get("n_seeds") or 1) for r in rows})
+    if seeds == [1]:
+        return f"n={games} games per point"
+    counts = "/".join(map(str, (s for s in seeds if s > 1)))
+    if seeds[0] > 1:  # every agent played over seeds
+        return f"n={games} x {counts} training seeds games per point"
+    return f"n={games} games per point, x {counts} training seeds for the learned agents"
+
+
 def success_vs_obstacles(rows: list[dict], path: Path) -> Path:
     """Success rate with its 95% Wilson interval against obstacle count, one line per agent."""
     fig, ax = plt.subplots(figsize=(6, 3.6))
@@ -72,10 +85,7 @@ def success_vs_obstacles(rows: list[dict], path: Path) -> Path:
             [100 * (r["success_ci_high"] - r["success_rate"]) for r in mine],
         ]
         ax.errorbar(x, y, yerr=err, marker="o", capsize=3, label=agent)
-    games = sorted({int(r["games"]) for r in rows})
-    seeds = max((int(r.get("n_seeds") or 1) for r in rows), default=1)
-    per_point = "/".join(map(str, games)) + (f" x {seeds} training seeds" if seeds > 1 else "")
-    ax.set_xlabel(f"obstacles (n={per_point} games per point)")
+    ax.set_xlabel(f"obstacles ({_games_per_point(rows)})")
     ax.set_ylabel("success (%) with 95% CI")
     ax.set_xticks(sorted({r["n_obstacles"] for r in rows}))
     ax.grid(alpha=0.3)

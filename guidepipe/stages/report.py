@@ -143,7 +143,7 @@ def _write_report(cfg: DictConfig, tmp: Path, results: dict, results_path: Path,
     sections.append(("Success against obstacle count", "image", "figures/success_vs_obstacles.png"))
     sections += _training_sections(cfg, tmp, plots, results.get("learned_agents"))
     sections += _representation_sections(cfg)
-    sections += _gif_sections(results, results_path.parent, tmp)
+    sections += _gif_sections(results, results_path, tmp)
     env = results["env"] + _changed_from_preset(results, "env", "env")
     human = results["human"] + _changed_from_preset(results, "human", "human")
     intro = (
@@ -335,16 +335,16 @@ def _comparison_val_acc(row: dict) -> str:
     return f"{cell} (seed {str(played[0]['train_seeds']).split(',')[0]} only)" if played else cell
 
 
-def _gif_sections(results: dict, run_dir: Path, tmp: Path) -> list:
-    """The run's GIFs: those its results.json names (results before version 6 name none: every GIF in
-    its gifs/), with a note naming any that are gone."""
-    folder = run_dir / "gifs"
+def _gif_sections(results: dict, results_path: Path, tmp: Path) -> list:
+    """The run's GIFs: those its results file names (results before version 6 name none: every GIF in
+    the gifs/ beside it), with a note naming any that are gone."""
+    folder = results_path.parent / "gifs"
     named = results.get("gifs")
     gifs = sorted(folder / name for name in named) if named is not None else sorted(folder.glob("*.gif"))
     lost = [gif.name for gif in gifs if not gif.is_file()]
     if lost:
         print(
-            f"note: {len(lost)} of the GIFs {run_dir / 'results.json'} names are missing from {folder} "
+            f"note: {len(lost)} of the GIFs {results_path} names are missing from {folder} "
             f"({', '.join(lost[:3])}{', ...' if len(lost) > 3 else ''}); the report shows the others. "
             "`guidepipe evaluate evaluate.reuse=false` with the same settings writes them again."
         )

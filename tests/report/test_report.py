@@ -139,12 +139,13 @@ def test_a_gif_missing_from_the_run_is_named(compose_cfg, tmp_path, results_file
     """results.json names the run's GIFs: one deleted since was dropped from the report silently."""
     data = json.loads(results_file.read_text())
     data["gifs"] = ["afbc-256-1-obs-success-3.gif", "afbc-256-1-obs-collision-7.gif"]
-    results_file.write_text(json.dumps(data))
-    report.run(compose_cfg(f"report.results={results_file}", stage="report"), NullTracker())
+    renamed = results_file.with_name("r1.json")  # the note named results.json beside it
+    renamed.write_text(json.dumps(data))
+    report.run(compose_cfg(f"report.results={renamed}", stage="report"), NullTracker())
     out = capsys.readouterr().out
     assert (
         "1 of the GIFs" in out
-        and "results.json names are missing" in out
+        and "r1.json names are missing" in out
         and "afbc-256-1-obs-collision-7.gif" in out
     )
     assert "afbc-256-1-obs-success-3.gif" in (tmp_path / "outputs" / "report" / "report.md").read_text()
@@ -515,3 +516,17 @@ def test_results_and_report_say_which_human_values_were_played(compose_cfg, tmp_
     report.run(compose_cfg(f"report.results={tmp_path / 'run'}", stage="report"), NullTracker())
     text = (tmp_path / "outputs" / "report" / "report.md").read_text()
     assert "human model `epsilon_follow (its values not recorded)`" in text
+
+
+def test_the_games_per_point_say_which_agents_played_over_seeds():
+    from guidepipe.report.plots import _games_per_point
+
+    baseline = {"agent": "baseline", "games": 20, "n_seeds": None}
+    seeded = {"agent": "bc", "games": 20, "n_seeds": 2}
+    assert _games_per_point([baseline]) == "n=20 games per point"
+    assert _games_per_point([seeded]) == "n=20 x 2 training seeds games per point"
+    # the baseline's point is one play of 20 games, not 20 x 2
+    assert (
+        _games_per_point([baseline, seeded])
+        == "n=20 games per point, x 2 training seeds for the learned agents"
+    )
