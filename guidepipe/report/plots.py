@@ -80,9 +80,9 @@ def success_vs_obstacles(rows: list[dict], path: Path) -> Path:
         mine = sorted((r for r in rows if r["agent"] == agent), key=lambda r: r["n_obstacles"])
         x = [r["n_obstacles"] for r in mine]
         y = [100 * r["success_rate"] for r in mine]
-        err = [
-            [100 * (r["success_rate"] - r["success_ci_low"]) for r in mine],
-            [100 * (r["success_ci_high"] - r["success_rate"]) for r in mine],
+        err = [  # at least 0: a results file may hold a bound a rounding below or above its rate
+            [max(0.0, 100 * (r["success_rate"] - r["success_ci_low"])) for r in mine],
+            [max(0.0, 100 * (r["success_ci_high"] - r["success_rate"])) for r in mine],
         ]
         ax.errorbar(x, y, yerr=err, marker="o", capsize=3, label=agent)
     ax.set_xlabel(f"obstacles ({_games_per_point(rows)})")

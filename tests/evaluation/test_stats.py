@@ -15,6 +15,14 @@ def test_wilson_known_values():
     assert low == pytest.approx(0.8051, abs=1e-3) and high == pytest.approx(0.9011, abs=1e-3)
 
 
+def test_the_wilson_interval_always_holds_the_rate():
+    for n in range(1, 60):
+        for successes in range(n + 1):
+            low, high = wilson_interval(successes, n)
+            assert 0.0 <= low <= successes / n <= high <= 1.0, (successes, n)
+    assert wilson_interval(10, 10)[1] == 1.0  # it read 0.9999999999999999, below the rate
+
+
 def test_paired_difference_matches_hand_computation():
     # 2x2 table: both 36, only a 12, only b 2, neither 0 (n = 50).
     a = np.array([1] * 48 + [0] * 2, dtype=bool)
