@@ -10,9 +10,10 @@ the dataset, but a crash of the writer cannot leave a partial one under the real
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import shutil
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 TMP_MARK = ".tmp-"
@@ -51,11 +52,13 @@ def clean_stale(target: Path) -> list[Path]:
 
 
 @contextlib.contextmanager
-def atomic_dir(target: str | Path) -> Iterator[Path]:
+def atomic_dir(target: str | Path, keep_existing: Callable[[Path], bool] | None = None) -> Iterator[Path]:
     """Yield an empty tmp directory; on normal exit it becomes ``target`` (replacing an old one).
 
-    On any exception (including KeyboardInterrupt) the tmp directory is removed and ``target`` is
-    left as it was.
+    ``keep_existing(target)`` is asked when ``target`` exists at that moment (another writer may have
+    finished meanwhile): True keeps it and drops the new one, False replaces it, and an exception
+    leaves it as it is. On any exception (including KeyboardInterrupt) the tmp directory is removed
+    and ``target`` is left as it was.
     """
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -64,15 +67,48 @@ def atomic_dir(target: str | Path) -> Iterator[Path]:
     tmp.mkdir()
     try:
         yield tmp
+        _commit(tmp, target, keep_existing)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    if target.exists():
-        # A directory cannot be replaced by rename while it has files: move the old one aside first.
-        old = target.parent / f".{target.name}{OLD_MARK}{os.getpid()}"
-        shutil.rmtree(old, ignore_errors=True)
+
+
+def _commit(tmp: Path, target: Path, keep_existing: Callable[[Path], bool] | None) -> None:
+    """Rename ``tmp`` to ``target``, asking ``keep_existing`` about a target that is there; looped,
+    since another writer may rename its own directory in between any two of these steps."""
+    while True:
+        if not target.exists():
+            if _rename_unless_taken(tmp, target):
+                return
+        elif keep_existing is not None and keep_existing(target):
+            shutil.rmtree(tmp, ignore_errors=True)
+            return
+        elif _replace(tmp, target):
+            return
+
+
+def _rename_unless_taken(tmp: Path, target: Path) -> bool:
+    """Rename ``tmp`` to ``target``; False if another writer's directory took the name first (a
+    directory with files cannot be renamed over, so it is never lost)."""
+    try:
+        os.replace(tmp, target)
+    except OSError as err:
+        if err.errno in (errno.ENOTEMPTY, errno.EEXIST):
+            return False
+        raise
+    return True
+
+
+def _replace(tmp: Path, target: Path) -> bool:
+    """Move ``target`` aside, rename ``tmp`` in and remove the old one; False if ``target`` went or
+    came back in between (the caller looks again)."""
+    # A directory cannot be replaced by rename while it has files: move the old one aside first.
+    old = target.parent / f".{target.name}{OLD_MARK}{os.getpid()}"
+    shutil.rmtree(old, ignore_errors=True)
+    try:
         os.replace(target, old)
-        os.replace(tmp, target)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.replace(tmp, target)
+    except FileNotFoundError:
+        return False
+    done = _rename_unless_taken(tmp, target)
+    shutil.rmtree(old, ignore_errors=True)
+    return done

@@ -11,7 +11,7 @@ that exists is complete; ``read_processed`` still checks every file it relies on
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,12 +48,15 @@ def write_processed(
     obs_dtype: str,
     transitions: pd.DataFrame,
     meta: dict,
+    keep_existing: Callable[[Path], bool] | None = None,
 ) -> dict:
-    """Stream ``obs_chunks`` (rows in transition order) into obs.npy, then the table and meta.json."""
+    """Stream ``obs_chunks`` (rows in transition order) into obs.npy, then the table and meta.json.
+    ``keep_existing`` decides about a dataset another writer put at ``directory`` meanwhile
+    (guidepipe.data.atomic.atomic_dir); without it that one is replaced."""
     directory = Path(directory)
     if obs_dtype not in OBS_DTYPES:
         raise ValueError(f"obs dtype must be one of {OBS_DTYPES}, got {obs_dtype}")
-    with atomic_dir(directory) as tmp:
+    with atomic_dir(directory, keep_existing) as tmp:
         n = _write_obs(tmp / "obs.npy", obs_chunks, (len(transitions), *obs_shape), obs_dtype)
         if n != len(transitions):
             raise ValueError(f"obs chunks gave {n} rows for {len(transitions)} transitions")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -63,14 +64,22 @@ def counts(frames: pd.DataFrame) -> dict[str, int]:
     }
 
 
-def write_raw(directory: str | Path, frames: pd.DataFrame, maps: pd.DataFrame, manifest: dict) -> dict:
-    """Write the dataset atomically; returns the full manifest (with counts and content hash)."""
+def write_raw(
+    directory: str | Path,
+    frames: pd.DataFrame,
+    maps: pd.DataFrame,
+    manifest: dict,
+    keep_existing: Callable[[Path], bool] | None = None,
+) -> dict:
+    """Write the dataset atomically; returns the full manifest (with counts and content hash).
+    ``keep_existing`` decides about a dataset another writer put at ``directory`` meanwhile
+    (guidepipe.data.atomic.atomic_dir); without it that one is replaced."""
     directory = Path(directory)
     frames = schema.conform(frames, schema.FRAME_COLUMNS, "frames")
     maps = schema.conform(maps, schema.map_columns(schema.n_obstacle_slots(maps)), "maps")
     schema.check_frames(frames, "frames (before writing)")
     schema.check_maps(maps, frames, "maps (before writing)")
-    with atomic_dir(directory) as tmp:
+    with atomic_dir(directory, keep_existing) as tmp:
         frames.to_parquet(tmp / "frames.parquet", index=False)
         maps.to_parquet(tmp / "maps.parquet", index=False)
         full = {

@@ -11,7 +11,8 @@ with the simulator's version; for imports also of the input files). If ``data/ra
 with the same hash the stage does nothing; scripted data of the same settings played by an older
 simulator is collected again with a note; any other difference stops with an error listing it,
 rather than overwrite data that other processed datasets were built from or silently reuse stale
-data. Pick another ``collect.name`` or delete the folder.
+data. Pick another ``collect.name`` or delete the folder. The check is made again when the data is
+written, for a dataset another run (a job of the same parallel sweep) wrote there meanwhile.
 """
 
 from __future__ import annotations
@@ -230,6 +231,20 @@ def existing(cfg: DictConfig, target, fp: dict) -> dict | None:
     )
 
 
+def _keep_if_same(cfg: DictConfig, fp: dict, found: dict):
+    """``write_raw``'s decision on a dataset that another run (a parallel sweep's job) wrote at the
+    target while this one collected: kept if it is these games (its manifest put in ``found``),
+    refused as a sequential run refuses it if it is not."""
+
+    def keep(target: Path) -> bool:
+        manifest = existing(cfg, target, fp)
+        if manifest is not None:
+            found["manifest"] = manifest
+        return manifest is not None
+
+    return keep
+
+
 def _files_as_written(target: Path, manifest: dict) -> bool:
     try:
         return content_hash(target) == manifest.get("content_hash")
@@ -318,8 +333,16 @@ def run(cfg: DictConfig, tracker: Tracker) -> dict:
             "source": source, "name": cfg.collect.name, "seed": int(cfg.collect.seed),
             "config": fp["config"], "config_hash": fp["config_hash"], "input_hash": fp.get("input_hash"), **extra,
         }  # fmt: skip
-        manifest = write_raw(target, frames, maps, manifest)
+        written_meanwhile = {}
+        manifest = write_raw(target, frames, maps, manifest, _keep_if_same(cfg, fp, written_meanwhile))
         seconds = time.perf_counter() - start
         tracker.log_metrics({**manifest["counts"], "seconds": seconds})
+    if written_meanwhile:
+        found = written_meanwhile["manifest"]
+        console.print(
+            f"collect: {target} was written by another run of the same config meanwhile and is up to date "
+            f"(config hash {found['config_hash']}); it is kept."
+        )
+        return {"path": str(target), "reused": True, "counts": found.get("counts", {})}
     print_summary(console, manifest, seconds)
     return {"path": str(target), "reused": False, "counts": manifest["counts"], "seconds": seconds}

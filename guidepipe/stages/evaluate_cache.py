@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
@@ -76,9 +77,9 @@ def checkpoint_sha(cfg: DictConfig, name: str) -> str | None:
     return sha256(path) if path is not None and path.exists() else None
 
 
-def cached_rows(cache: Path) -> list[dict] | None:
+def cached_rows(cache: Path, say: Callable[[str], None] = print) -> list[dict] | None:
     """The rows of a cache entry; None if there is none, or it is unreadable or lacks one of its files
-    (then it is replayed and rewritten: the cache holds derived results only)."""
+    (then it is replayed and rewritten: the cache holds derived results only), which ``say`` is told."""
     path = cache / "results.json"
     if not path.exists():
         return None
@@ -93,11 +94,11 @@ def cached_rows(cache: Path) -> list[dict] | None:
         ]
         files += [f"gifs/{name}" for name in results["gifs"]]
     except (ValueError, KeyError, IndexError, TypeError) as err:
-        print(f"note: cached results {path} are unreadable ({type(err).__name__}); playing the games again.")
+        say(f"note: cached results {path} are unreadable ({type(err).__name__}); playing the games again.")
         return None
     missing = [name for name in files if not (cache / name).is_file()]
     if missing:
-        print(f"note: cached results {cache} lack {', '.join(missing[:3])}; playing the games again.")
+        say(f"note: cached results {cache} lack {', '.join(missing[:3])}; playing the games again.")
         return None
     try:
         stored = json.loads((cache / CHECKSUMS).read_text())
@@ -109,7 +110,7 @@ def cached_rows(cache: Path) -> list[dict] | None:
         if not isinstance(stored, dict) or stored.get(n) != sha256(cache / n)
     ]
     if changed:  # edited, truncated or damaged since it was stored: derived results, so played again
-        print(
+        say(
             f"note: cached results {cache} changed since they were stored ({', '.join(changed[:3])}); "
             "playing the games again."
         )
@@ -128,9 +129,14 @@ def copy_results(cache: Path, out: Path) -> None:
     shutil.copy2(cache / "results.json", out / "results.json")
 
 
+def _quiet(note: str) -> None:
+    """Drops a note already printed when the entry was looked up."""
+
+
 def store(out: Path, cache: Path) -> None:
     """Copy this run's results into the cache atomically (a cache entry that exists is complete)."""
-    with atomic_dir(cache) as tmp:
+    # an entry another run stored meanwhile is kept when it is whole (a reader may be copying it)
+    with atomic_dir(cache, keep_existing=lambda entry: cached_rows(entry, say=_quiet) is not None) as tmp:
         for name in ("results.csv", "results.json", "games.parquet", "seed_summary.csv"):
             if (out / name).exists():  # seed_summary.csv: with evaluate.train_seeds only
                 shutil.copy2(out / name, tmp / name)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import re
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -112,7 +112,7 @@ def obs_chunks(
             progress.update(task, advance=len(r))
 
 
-def reusable(target, raw: RawDataset) -> dict | None:
+def reusable(target, raw: RawDataset, say: Callable[[str], None] = print) -> dict | None:
     """The meta of an existing output built from this raw content, else None. One that fails
     read_processed's checks (a truncated obs.npy, files changed since they were written) is named and
     built again: it is derived data. Features from before meta.json held their checksum pass those
@@ -128,9 +128,13 @@ def reusable(target, raw: RawDataset) -> dict | None:
     try:
         read_processed(target)
     except GuidepipeError as err:
-        print(f"note: {_without_advice(str(err))} Building it again.")
+        say(f"note: {_without_advice(str(err))} Building it again.")
         return None
     return meta
+
+
+def _quiet(note: str) -> None:
+    """Drops a note already printed when the target was looked at before building."""
 
 
 def _without_advice(message: str) -> str:
@@ -218,7 +222,17 @@ def build(cfg: DictConfig, raw: RawDataset, target, console: Console) -> dict:
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, console=console, transient=True, disable=not bars_shown(console)) as progress:
         chunks = obs_chunks(rep, kept, raw.maps, progress, past)
-        return write_processed(target, chunks, tuple(rep.shape), np.dtype(rep.dtype).name, table, meta)
+        shape, dtype = tuple(rep.shape), np.dtype(rep.dtype).name
+        # features another run of this config wrote meanwhile are kept (a reader may have them open)
+        return write_processed(
+            target,
+            chunks,
+            shape,
+            dtype,
+            table,
+            meta,
+            keep_existing=lambda found: reusable(found, raw, say=_quiet) is not None,
+        )
 
 
 def run(cfg: DictConfig, tracker: Tracker) -> dict:

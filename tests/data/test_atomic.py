@@ -45,3 +45,54 @@ def test_stale_tmp_of_a_dead_writer_is_removed(tmp_path):
     dead.mkdir()
     (dead / "partial.npy").write_bytes(b"x")
     assert clean_stale(target) == [dead] and not dead.exists()
+
+
+def _another_writer_finishes(target, name):
+    """What a parallel writer of the same target does while this one still writes: its complete
+    directory appears under the real name."""
+    target.mkdir()
+    (target / name).write_text(name)
+
+
+@pytest.mark.parametrize("keep", [True, False])
+def test_a_directory_written_meanwhile_is_kept_or_replaced_as_asked(tmp_path, keep):
+    target = tmp_path / "ds"
+    asked = []
+    with atomic_dir(target, keep_existing=lambda found: asked.append(found) or keep) as tmp:
+        (tmp / "mine").write_text("mine")
+        _another_writer_finishes(target, "theirs")
+    assert asked == [target]
+    assert [p.name for p in target.iterdir()] == ["theirs" if keep else "mine"]
+    assert [p.name for p in tmp_path.iterdir()] == ["ds"]
+
+
+def test_a_refusal_of_the_directory_written_meanwhile_keeps_it_and_leaves_no_tmp(tmp_path):
+    target = tmp_path / "ds"
+
+    def refuse(found):
+        raise ValueError(f"{found} holds other data")
+
+    with pytest.raises(ValueError, match="holds other data"), atomic_dir(target, refuse) as tmp:
+        (tmp / "mine").write_text("mine")
+        _another_writer_finishes(target, "theirs")
+    assert [p.name for p in target.iterdir()] == ["theirs"]
+    assert [p.name for p in tmp_path.iterdir()] == ["ds"]
+
+
+def test_a_rename_onto_a_name_taken_meanwhile_is_retried_not_lost(tmp_path, monkeypatch):
+    """The target can appear between the check that it is absent and the rename: the rename then fails
+    (a directory with files is never renamed over) and the decision is made on what is there."""
+    target = tmp_path / "ds"
+    rename = atomic._rename_unless_taken
+    asked = []
+
+    def taken_just_before(tmp, to):
+        if not asked:
+            _another_writer_finishes(to, "theirs")
+        return rename(tmp, to)
+
+    monkeypatch.setattr(atomic, "_rename_unless_taken", taken_just_before)
+    with atomic_dir(target, keep_existing=lambda found: asked.append(found) or True) as tmp:
+        (tmp / "mine").write_text("mine")
+    assert asked == [target] and [p.name for p in target.iterdir()] == ["theirs"]
+    assert [p.name for p in tmp_path.iterdir()] == ["ds"]

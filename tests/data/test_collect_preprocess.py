@@ -149,6 +149,63 @@ def test_raw_data_changed_since_written_is_collected_again_and_kept(compose_cfg,
     assert read_raw(target).content_hash and collect.run(compose_cfg(*SMALL), NullTracker())["reused"]
 
 
+def _collect_while_another_run_writes(monkeypatch, other_cfg):
+    """Two jobs of one parallel sweep: the other run collects and writes while this one plays."""
+    play = collect.collect_scripted
+
+    def racing(cfg, console):
+        monkeypatch.setattr(collect, "collect_scripted", play)
+        collect.run(other_cfg, NullTracker())  # both found no dataset; the other finishes first
+        return play(cfg, console)
+
+    monkeypatch.setattr(collect, "collect_scripted", racing)
+
+
+def test_a_dataset_of_other_settings_written_meanwhile_is_refused_and_kept(
+    compose_cfg, tmp_path, monkeypatch
+):
+    """`collect -m seed=1,2 collect.name=x hydra/launcher=joblib`: both jobs exited 0, the second
+    dataset replacing the first."""
+    _collect_while_another_run_writes(monkeypatch, compose_cfg(*SMALL))
+    with pytest.raises(GuidepipeError, match=r"different config \(collect.seed: 5 -> 6\)") as raced:
+        collect.run(compose_cfg(*SMALL, "collect.seed=6"), NullTracker())
+    monkeypatch.undo()
+    with pytest.raises(GuidepipeError) as sequential:
+        collect.run(compose_cfg(*SMALL, "collect.seed=6"), NullTracker())
+    assert str(raced.value) == str(sequential.value)
+    raw = tmp_path / "data/raw"
+    assert read_raw(raw / "scripted").manifest["seed"] == 5 and [p.name for p in raw.iterdir()] == [
+        "scripted"
+    ]
+
+
+def test_the_same_games_written_meanwhile_are_kept_as_up_to_date(compose_cfg, tmp_path, monkeypatch, capsys):
+    _collect_while_another_run_writes(monkeypatch, compose_cfg(*SMALL))
+    frames = tmp_path / "data/raw/scripted/frames.parquet"
+    result = collect.run(compose_cfg(*SMALL, "collect_env.gamma=0.9"), NullTracker())  # the same games
+    assert result["reused"] and "up to date" in capsys.readouterr().out
+    assert read_raw(frames.parent).manifest["config"]["collect_env"]["gamma"] != 0.9  # the other run's
+    assert [p.name for p in frames.parent.parent.iterdir()] == ["scripted"]
+
+
+def test_features_written_meanwhile_by_the_same_config_are_kept(pre_cfg, monkeypatch):
+    cfg = pre_cfg("repr=world", "preprocess.seed=11")
+    write = preprocess.write_processed
+    inode = {}
+
+    def racing(target, *args, **kwargs):
+        monkeypatch.setattr(preprocess, "write_processed", write)
+        preprocess.run(cfg, NullTracker())  # the other job writes first
+        inode["theirs"] = (target / "obs.npy").stat().st_ino
+        return write(target, *args, **kwargs)
+
+    monkeypatch.setattr(preprocess, "write_processed", racing)
+    preprocess.run(cfg, NullTracker())
+    target = keys.processed_dir(cfg)
+    assert (target / "obs.npy").stat().st_ino == inode["theirs"]  # kept, not replaced under a reader
+    assert not [p for p in target.parent.iterdir() if p.name.startswith(f".{target.name}")]
+
+
 def test_preprocess_of_data_collected_otherwise_names_a_command_with_one_collect_name(compose_cfg):
     collect.run(compose_cfg(*SMALL, "collect.name=mine"), NullTracker())
     cfg = compose_cfg(*SMALL, "collect.name=mine", "collect.seed=6", stage="preprocess")
