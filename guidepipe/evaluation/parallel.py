@@ -9,7 +9,9 @@ and suites already built (nothing is pickled but the outcomes), and run torch at
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
+import os
 import signal
 import sys
 from collections.abc import Callable
@@ -26,6 +28,8 @@ from guidepipe.stages.variants import split_name
 
 Key = tuple[str, int]  # (agent name, index of the suite)
 Outcome = tuple[Rollout, dict[str, float]]  # the games, and the agent's statistics (lookahead)
+
+PR_SET_PDEATHSIG = 1  # prctl option: the signal a process gets when its parent dies (linux/prctl.h)
 
 # What the forked workers play: set just before the pool starts, read by _play_one.
 _JOBS: dict[str, Any] = {}
@@ -79,7 +83,10 @@ def play_all(
     outcomes = {}
     # with fork, the executor starts every worker at the first submit, before its own thread
     pool = ProcessPoolExecutor(
-        workers, mp_context=multiprocessing.get_context("fork"), initializer=_start_worker
+        workers,
+        mp_context=multiprocessing.get_context("fork"),
+        initializer=_start_worker,
+        initargs=(os.getpid(),),
     )
     try:
         futures = [pool.submit(_play_one, key) for key in ordered]
@@ -104,14 +111,30 @@ def play_all(
     return outcomes
 
 
-def _start_worker() -> None:
+def _start_worker(parent: int) -> None:
     """Workers share the cores: one torch thread each (inference is the same at any thread count).
     The parent alone answers Ctrl-C and SIGTERM (guidepipe.cli); it stops the workers, which then
-    end without tracebacks of their own."""
+    end without tracebacks of their own (SIGTERM's default action ends a process silently)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _end_with_parent(parent)
     if "torch" in sys.modules:
         sys.modules["torch"].set_num_threads(1)
+
+
+def _end_with_parent(parent: int) -> None:
+    """Have the kernel send this worker SIGTERM when its parent dies, even by SIGKILL: else it lives
+    on, orphaned and blocked writing results no one reads, holding the agents' memory. Linux only;
+    elsewhere nothing is done."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (OSError, AttributeError):  # no libc to ask: the worker ends with its pipe, as before
+        return
+    if os.getppid() != parent:  # the parent died before the request was made
+        os.kill(os.getpid(), signal.SIGTERM)
 
 
 def _play_one(key: Key) -> tuple[Key, Rollout, dict[str, float]]:

@@ -141,3 +141,53 @@ def test_a_worker_that_dies_is_named_and_the_others_are_not_waited_for():
         play_all({"slow": Slow(), "dies": DiesHard()}, suites, 2, _unshown)
     assert time.perf_counter() - start < 20  # the slow play (60 steps of 0.5 s) was stopped
     assert parallel._JOBS == {}
+
+
+# A parallel evaluation whose workers print their pid at every step, to be killed mid-play.
+KILLED_PARENT = """
+import os, time
+from guidepipe.agents.baseline import BaselineAgent
+from guidepipe.env.params import EnvParams
+from guidepipe.evaluation.parallel import play_all
+from guidepipe.evaluation.rollout import make_suite, play
+
+class Slow(BaselineAgent):
+    def act(self, state):
+        print(os.getpid(), flush=True)
+        time.sleep(0.2)
+        return super().act(state)
+
+suites = [make_suite(EnvParams(max_steps=60), 0, 2, seed=1)]
+play_all({"a": Slow(), "b": Slow()}, suites, 2, lambda agent, suite, name: play(agent, suite))
+"""
+
+
+def _running(pid: int) -> bool:
+    """Whether ``pid`` is a live process (an unreaped zombie has ended)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="PR_SET_PDEATHSIG and /proc are Linux's")
+def test_workers_end_when_the_evaluation_is_killed():
+    """A SIGKILLed parallel evaluate left its workers alive, orphaned and blocked writing results."""
+    import subprocess
+    import sys
+
+    parent = subprocess.Popen([sys.executable, "-c", KILLED_PARENT], stdout=subprocess.PIPE, text=True)
+    workers = set()
+    try:
+        while len(workers) < 2:
+            line = parent.stdout.readline()
+            assert line, "the evaluation ended before both workers played"
+            workers.add(int(line))
+    finally:
+        parent.kill()
+        parent.wait()
+    deadline = time.monotonic() + 5
+    while any(_running(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not [pid for pid in workers if _running(pid)]
