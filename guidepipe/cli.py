@@ -100,6 +100,9 @@ def compose(stage: str, overrides: list[str], multirun: bool = False, ranges: bo
                 checks = _single_values(overrides) if multirun else [overrides]
                 cfgs = [hydra_compose("config", overrides=[f"stage={stage}", *o]) for o in checks]
             except Exception as err:  # Hydra raises several exception types for bad overrides
+                stop = interrupt_behind(err)
+                if stop is not None:
+                    raise stop from None
                 raise ConfigError(config_message(stage, err, overrides, conf_dir())) from err
     finally:
         GlobalHydra.instance().clear()
@@ -203,14 +206,42 @@ def run_stage(cfg) -> dict:
         _remove_empty_run_dir(cfg.stage)
         if cfg.debug:
             raise
-        how = "terminated (SIGTERM)" if isinstance(err, Terminated) else "interrupted"
-        print(
-            f"\nguidepipe {cfg.stage}: {how}. Every file is written whole or not at all, so what is "
-            "there is complete; the same command again reuses it (a training continues from its last "
-            "finished epoch with train.resume=true).",
-            file=sys.stderr,
-        )
-        sys.exit(143 if isinstance(err, Terminated) else 130)  # 128 + the signal, as the shell reports it
+        exit_stopped(cfg.stage, err)
+
+
+def interrupt_behind(err: BaseException) -> KeyboardInterrupt | None:
+    """The Ctrl-C that ``err`` was raised while handling, if any: OmegaConf's clean-up of a node
+    half-built when Ctrl-C came fails with an AttributeError, which is no error of the config."""
+    seen = set()
+    while err is not None and id(err) not in seen:
+        if isinstance(err, KeyboardInterrupt):
+            return err
+        seen.add(id(err))
+        err = err.__context__
+    return None
+
+
+def _forget_unhandled_interrupt() -> None:
+    """CPython 3.11 marks a Ctrl-C that left an ``exec`` of a string (dataclasses and namedtuples
+    are made so, at import) as unhandled even when it is then caught, and ``python -m guidepipe``
+    then ends by SIGINT (status -2) instead of our exit status. Clear that mark where it can be found."""
+    import ctypes
+
+    with contextlib.suppress(AttributeError, ValueError, OSError):  # other versions keep it elsewhere
+        ctypes.c_int.in_dll(ctypes.pythonapi, "_Py_UnhandledKeyboardInterrupt").value = 0
+
+
+def exit_stopped(stage: str, err: KeyboardInterrupt) -> None:
+    """The one-line note of a command stopped by Ctrl-C or SIGTERM, and its exit status."""
+    _forget_unhandled_interrupt()
+    how = "terminated (SIGTERM)" if isinstance(err, Terminated) else "interrupted"
+    print(
+        f"\n{f'guidepipe {stage}'.strip()}: {how}. Every file is written whole or not at all, so what is "
+        "there is complete; the same command again reuses it (a training continues from its last "
+        "finished epoch with train.resume=true).",
+        file=sys.stderr,
+    )
+    sys.exit(143 if isinstance(err, Terminated) else 130)  # 128 + the signal, as the shell reports it
 
 
 def _remove_empty_run_dir(stage: str) -> None:
@@ -272,17 +303,37 @@ def main(argv: list[str] | None = None) -> None:
     from guidepipe.quiet_stdout import QuietWhenClosed
 
     stdout = sys.stdout
+    args = list(sys.argv[1:] if argv is None else argv)
     try:
         with contextlib.suppress(AttributeError, OSError):
             stdout.fileno()  # a real stream (not a test's capture): quiet when its reader goes away
             sys.stdout = QuietWhenClosed(stdout)
-        _main(list(sys.argv[1:] if argv is None else argv))
+        _main(args)
     except BrokenPipeError:
         # the reader of our output went away (`guidepipe train --help | head`): not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         sys.exit(0)
+    except KeyboardInterrupt as err:
+        _exit_interrupted(args, err)
+    except Exception as err:
+        stop = interrupt_behind(err)
+        if stop is None or _debug_asked(args):
+            raise
+        _exit_interrupted(args, stop)
     finally:
         sys.stdout = stdout
+
+
+def _debug_asked(args: list[str]) -> bool:
+    return any(map(DEBUG_ON.fullmatch, args))
+
+
+def _exit_interrupted(args: list[str], err: KeyboardInterrupt) -> None:
+    """Ctrl-C before the stage runs (while Hydra composes the config) or after it: the stage's note,
+    unless debug=true asks for the traceback."""
+    if _debug_asked(args):
+        raise err
+    exit_stopped(args[0] if args and args[0] in STAGES else "", err)
 
 
 # Stages that make or learn from the collected data: the env and human they read are collect_env and

@@ -1,3 +1,4 @@
+import os
 import re
 import subprocess
 import sys
@@ -409,3 +410,57 @@ def test_a_launcher_whose_plugin_is_missing_says_what_to_install(launcher, tmp_p
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert "pip install -e '.[slurm]'" in result.stderr and "spelling" not in result.stderr
     assert not (tmp_path / "outputs").exists()
+
+
+def _interrupt(*args, **kwargs):
+    raise KeyboardInterrupt  # Ctrl-C
+
+
+def _interrupt_a_clean_up(*args, **kwargs):
+    """Ctrl-C in OmegaConf's making of a node, whose clean-up then fails on the half-made node."""
+    try:
+        _interrupt()
+    finally:
+        None._invalidate_flags_cache()
+
+
+@pytest.mark.parametrize("where", ["compose", "omegaconf", "hydra"])
+def test_ctrl_c_while_the_config_is_composed_gives_the_note_not_a_traceback(
+    where, monkeypatch, capsys, tmp_path
+):
+    """In the first ~1.5 s (guidepipe's checks, then Hydra's own compose) Ctrl-C printed a traceback."""
+    import hydra
+
+    from guidepipe import cli
+
+    if where == "hydra":
+        monkeypatch.setattr(hydra, "main", lambda **kwargs: lambda task: _interrupt)
+    else:
+        monkeypatch.setattr(cli, "compose", _interrupt if where == "compose" else _interrupt_a_clean_up)
+    args = ["collect", f"paths.root={tmp_path}", "tracking=none"]
+    with pytest.raises(SystemExit) as stopped:
+        cli.main(args)
+    err = capsys.readouterr().err
+    assert stopped.value.code == 130 and err.strip().startswith("guidepipe collect: interrupted.")
+    assert len(err.strip().splitlines()) == 1
+    with pytest.raises(
+        KeyboardInterrupt if where != "omegaconf" else AttributeError
+    ):  # debug=true: the traceback
+        cli.main([*args, "debug=true"])
+
+
+def test_a_caught_ctrl_c_ends_python_dash_m_with_its_status_not_sigint(tmp_path):
+    """A Ctrl-C that left an exec of a string (a dataclass being made) made `python -m guidepipe` end
+    by SIGINT (status -2) after the note and sys.exit(130)."""
+    (tmp_path / "interrupted.py").write_text(
+        "from guidepipe import cli\n"
+        "try:\n"
+        "    exec('raise KeyboardInterrupt')\n"
+        "except KeyboardInterrupt as err:\n"
+        "    cli.exit_stopped('collect', err)\n"
+    )
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), *sys.path])}
+    result = subprocess.run(
+        [sys.executable, "-m", "interrupted"], capture_output=True, text=True, env=env, timeout=60
+    )
+    assert result.returncode == 130 and "guidepipe collect: interrupted." in result.stderr
