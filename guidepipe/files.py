@@ -1,4 +1,5 @@
-"""Small I/O helpers shared by stages: atomic text writes, the run directory, file checksums."""
+"""Small I/O helpers shared by stages: atomic text writes, the run directory, file checksums, whether
+a process that wrote a file still runs."""
 
 from __future__ import annotations
 
@@ -39,3 +40,14 @@ def sha256(path: Path) -> str:
         for block in iter(lambda: f.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()
+
+
+def process_alive(pid: int) -> bool:
+    """Whether a process ``pid`` runs on this machine (another user's counts: it cannot be signalled)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # exists, owned by someone else
+        return True
+    return True

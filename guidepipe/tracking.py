@@ -19,6 +19,7 @@ import contextlib
 import functools
 import json
 import os
+import socket
 import subprocess
 import uuid
 from collections.abc import Iterator, Mapping
@@ -28,8 +29,10 @@ from typing import Any, Protocol
 from hydra.experimental.callback import Callback
 
 from guidepipe.errors import GuidepipeError
+from guidepipe.files import process_alive
 
 PARENT_FILE = "mlflow_parent.json"
+HOST_TAG, PID_TAG = "host", "pid"  # where a run's process runs (end_dead_runs)
 LOCAL_LAUNCHERS = ("basic", "joblib", "local")  # hydra/launcher choices whose jobs run on this machine
 
 
@@ -131,14 +134,14 @@ def store_error(uri: str, err: BaseException) -> GuidepipeError:
     return GuidepipeError(f"{what}. {fix}; tracking=none runs the stage without tracking.")
 
 
-def _create_sqlite_store(mlflow: Any, uri: str) -> None:
+def _create_sqlite_store(mlflow: Any, uri: str) -> bool:
     """A missing SQLite store is made whole under a temporary name, then linked into place: a first
     run interrupted while MLflow builds its tables left a half-made database that failed every later
-    run, and two first runs at once raced on the same tables."""
+    run, and two first runs at once raced on the same tables. Returns whether the store was there."""
     path, query = _sqlite_path(uri)
     db = Path(path)
     if db.exists():
-        return
+        return True
     tmp = db.with_name(f".{db.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}")
     try:
         mlflow.MlflowClient(tracking_uri=f"sqlite:///{tmp}{query}").search_experiments(max_results=1)
@@ -151,6 +154,32 @@ def _create_sqlite_store(mlflow: Any, uri: str) -> None:
                 os.replace(tmp, db)
     finally:
         tmp.unlink(missing_ok=True)
+    return False
+
+
+def process_tags() -> dict[str, str]:
+    """The host and process a run is made in, so that a later tracker can tell that run's process
+    has gone (``end_dead_runs``)."""
+    return {HOST_TAG: socket.gethostname(), PID_TAG: str(os.getpid())}
+
+
+def end_dead_runs(client: Any) -> list[str]:
+    """Mark KILLED (ending them now) the RUNNING runs made on this host by processes that no longer
+    run: a SIGKILLed stage cannot end its own run, which stayed RUNNING for good. Runs of other hosts,
+    of live processes and without the tags are left alone. Returns the ids of the runs ended."""
+    host = socket.gethostname().replace("'", "")
+    ended = []
+    with contextlib.suppress(Exception):  # a cleanup of others' runs: it never stops this stage
+        runs = client.search_runs(
+            [e.experiment_id for e in client.search_experiments()],
+            filter_string=f"attributes.status = 'RUNNING' and tags.{HOST_TAG} = '{host}'",
+        )
+        for run in runs:
+            pid = run.data.tags.get(PID_TAG, "")
+            if pid.isdigit() and not process_alive(int(pid)):
+                client.set_terminated(run.info.run_id, status="KILLED")
+                ended.append(run.info.run_id)
+    return ended
 
 
 def _sqlite_path(uri: str) -> tuple[str, str]:
@@ -187,8 +216,9 @@ class MlflowTracker:
         self.root = Path(root)
         self.uri = resolve_uri(uri, root)
         try:
+            existed = True
             if self.uri.startswith("sqlite:///"):
-                _create_sqlite_store(mlflow, self.uri)
+                existed = _create_sqlite_store(mlflow, self.uri)
             elif self.uri.startswith(("http://", "https://")):
                 _check_server(self.uri)
             mlflow.set_tracking_uri(self.uri)
@@ -197,6 +227,8 @@ class MlflowTracker:
             raise
         except Exception as err:  # sqlalchemy, alembic, MlflowException...: none of them says what to do
             raise store_error(self.uri, err) from err
+        if existed:
+            end_dead_runs(mlflow.MlflowClient(self.uri))
 
     def _experiment(self, name: str) -> str:
         found = self.mlflow.get_experiment_by_name(name)
@@ -214,7 +246,12 @@ class MlflowTracker:
     def run(self, name: str, tags: dict, nested: bool = False) -> Iterator[Any]:
         active = self.mlflow.active_run()
         parent = None if active is not None else _sweep_parent_id()
-        tags = {"git_commit": git_commit(), **self.tags, **{k: str(v) for k, v in tags.items()}}
+        tags = {
+            "git_commit": git_commit(),
+            **process_tags(),
+            **self.tags,
+            **{k: str(v) for k, v in tags.items()},
+        }
         with contextlib.ExitStack() as stack:
             try:
                 run = stack.enter_context(
@@ -292,7 +329,7 @@ class MultirunParent(Callback):
             "sweep_dir": str(sweep_dir),
             "launcher": launcher,
         }
-        tags = {"git_commit": git_commit(), **tracker.tags, **tags}
+        tags = {"git_commit": git_commit(), **process_tags(), **tracker.tags, **tags}
         client = tracker.mlflow.MlflowClient()
         run = client.create_run(tracker.experiment_id, run_name=f"{config.stage}-sweep", tags=tags)
         info = {"run_id": run.info.run_id, "uri": tracker.uri, "local": launcher in LOCAL_LAUNCHERS}

@@ -358,3 +358,57 @@ def test_a_stopped_joblib_sweep_ends_every_run_killed_without_a_traceback(tmp_pa
     runs = _client(uri).search_runs(["0", "1"])
     assert len(runs) == 3 and {r.info.status for r in runs} == {"KILLED"}
     assert not list((tmp_path / "data").glob("raw/*"))  # nothing half-written (a tmp dir is hidden)
+
+
+DEAD_PID = str(2**22 + 12345)  # above Linux's largest pid_max: no such process
+
+
+def test_runs_of_killed_processes_on_this_host_end_killed_when_a_tracker_opens(store):
+    """A SIGKILLed stage cannot end its run, which stayed RUNNING for good with no end time."""
+    import os
+    import socket
+
+    tracker = MlflowTracker("sqlite:///outputs/mlflow.db", "killed", root=store)
+    with tracker.run("tagged", tags={}) as finished:
+        pass
+    tags = _client(tracker.uri).get_run(finished.info.run_id).data.tags
+    assert tags["host"] == socket.gethostname() and tags["pid"] == str(os.getpid())
+    client = _client(tracker.uri)
+    here = socket.gethostname()
+    made = {
+        "dead": {"host": here, "pid": DEAD_PID},
+        "alive": {"host": here, "pid": str(os.getpid())},
+        "elsewhere": {"host": f"not-{here}", "pid": DEAD_PID},
+        "untagged": {},
+    }
+    ids = {
+        name: client.create_run(tracker.experiment_id, run_name=name, tags=t).info.run_id
+        for name, t in made.items()
+    }
+    MlflowTracker("sqlite:///outputs/mlflow.db", "another-experiment", root=store)
+    runs = {name: client.get_run(run_id).info for name, run_id in ids.items()}
+    assert runs["dead"].status == "KILLED" and runs["dead"].end_time is not None
+    assert {runs[n].status for n in ("alive", "elsewhere", "untagged")} == {"RUNNING"}
+
+
+def test_a_sigkilled_stage_run_is_ended_by_the_next_tracker(store):
+    import signal
+
+    script = textwrap.dedent(
+        f"""
+        import time
+        from guidepipe.tracking import MlflowTracker
+        tracker = MlflowTracker("sqlite:///outputs/mlflow.db", "sigkill", root={str(store)!r})
+        with tracker.run("killed", tags={{}}) as run:
+            print(run.info.run_id, flush=True)
+            time.sleep(60)
+        """
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, cwd=REPO)
+    try:
+        run_id = proc.stdout.readline().strip()
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    tracker = MlflowTracker("sqlite:///outputs/mlflow.db", "sigkill", root=store)
+    assert _client(tracker.uri).get_run(run_id).info.status == "KILLED"

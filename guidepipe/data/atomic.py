@@ -16,22 +16,14 @@ import shutil
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
+from guidepipe.files import process_alive
+
 TMP_MARK = ".tmp-"
 OLD_MARK = ".old-"  # an old dataset moved aside while being replaced
 
 
 def tmp_path(target: Path, pid: int | None = None) -> Path:
     return target.parent / f".{target.name}{TMP_MARK}{os.getpid() if pid is None else pid}"
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # exists, owned by someone else
-        return True
-    return True
 
 
 def clean_stale(target: Path) -> list[Path]:
@@ -45,7 +37,7 @@ def clean_stale(target: Path) -> list[Path]:
         if prefix is None:
             continue
         pid = entry.name[len(prefix) :]
-        if pid.isdigit() and (int(pid) == os.getpid() or not _alive(int(pid))):
+        if pid.isdigit() and (int(pid) == os.getpid() or not process_alive(int(pid))):
             shutil.rmtree(entry, ignore_errors=True)
             removed.append(entry)
     return removed
