@@ -3,18 +3,27 @@ a process that wrote a file still runs."""
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
+import re
+import shutil
 import time
 from pathlib import Path
 
 from omegaconf import DictConfig
+
+# ``.<name>.tmp-<pid>``: atomic_write_text's files and guidepipe.data.atomic's directories
+TMP_PID = re.compile(r"\..+\.tmp-(?P<pid>\d+)")
+# ``.<name>.<pid>.tmp``: checkpoint files (guidepipe.algos.checkpoint) and their copies
+PID_TMP = re.compile(r"\..+\.(?P<pid>\d+)\.tmp")
 
 
 def atomic_write_text(path: Path, text: str) -> None:
     """Write to a temporary sibling, then rename: readers never see half a file."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    remove_dead_temporaries(path.parent, TMP_PID)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     tmp.write_text(text)
     os.replace(tmp, path)
@@ -51,3 +60,21 @@ def process_alive(pid: int) -> bool:
     except PermissionError:  # exists, owned by someone else
         return True
     return True
+
+
+def remove_dead_temporaries(folder: Path, pattern: re.Pattern[str]) -> list[Path]:
+    """Remove the files and folders in ``folder`` whose whole name ``pattern`` matches and whose
+    writer, the process its group ``pid`` names, no longer runs: what a killed writer left. Those of
+    live processes and of this one are left alone (they may be being written)."""
+    removed = []
+    with contextlib.suppress(FileNotFoundError, NotADirectoryError):
+        for entry in Path(folder).iterdir():
+            match = pattern.fullmatch(entry.name)
+            if match is None or int(match["pid"]) == os.getpid() or process_alive(int(match["pid"])):
+                continue
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry, ignore_errors=True)
+            else:
+                entry.unlink(missing_ok=True)
+            removed.append(entry)
+    return removed

@@ -19,6 +19,7 @@ import contextlib
 import functools
 import json
 import os
+import re
 import socket
 import subprocess
 import uuid
@@ -29,7 +30,7 @@ from typing import Any, Protocol
 from hydra.experimental.callback import Callback
 
 from guidepipe.errors import GuidepipeError
-from guidepipe.files import process_alive
+from guidepipe.files import process_alive, remove_dead_temporaries
 
 PARENT_FILE = "mlflow_parent.json"
 HOST_TAG, PID_TAG = "host", "pid"  # where a run's process runs (end_dead_runs)
@@ -140,6 +141,7 @@ def _create_sqlite_store(mlflow: Any, uri: str) -> bool:
     run, and two first runs at once raced on the same tables. Returns whether the store was there."""
     path, query = _sqlite_path(uri)
     db = Path(path)
+    remove_dead_temporaries(db.parent, _sqlite_tmp_pattern(db))
     if db.exists():
         return True
     tmp = db.with_name(f".{db.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}")
@@ -180,6 +182,11 @@ def end_dead_runs(client: Any) -> list[str]:
                 client.set_terminated(run.info.run_id, status="KILLED")
                 ended.append(run.info.run_id)
     return ended
+
+
+def _sqlite_tmp_pattern(db: Path) -> re.Pattern[str]:
+    """The names of ``_create_sqlite_store``'s temporary databases (and SQLite's files beside them)."""
+    return re.compile(rf"\.{re.escape(db.name)}\.tmp-(?P<pid>\d+)-[0-9a-f]+(-journal|-wal|-shm)?")
 
 
 def _sqlite_path(uri: str) -> tuple[str, str]:

@@ -412,3 +412,18 @@ def test_a_sigkilled_stage_run_is_ended_by_the_next_tracker(store):
         proc.wait()
     tracker = MlflowTracker("sqlite:///outputs/mlflow.db", "sigkill", root=store)
     assert _client(tracker.uri).get_run(run_id).info.status == "KILLED"
+
+
+def test_a_killed_first_runs_temporary_store_is_removed(store):
+    """`.mlflow.db.tmp-<pid>-<hex>` of a run killed while it made the store stayed for good."""
+    outputs = store / "outputs"
+    outputs.mkdir(exist_ok=True)
+    dead = [
+        outputs / f".mlflow.db.tmp-{DEAD_PID}-0a1b2c3d",
+        outputs / f".mlflow.db.tmp-{DEAD_PID}-0a1b2c3d-journal",
+    ]
+    live = outputs / ".mlflow.db.tmp-1-0a1b2c3d"  # pid 1 runs
+    for path in [*dead, live]:
+        path.write_bytes(b"half a database")
+    MlflowTracker("sqlite:///outputs/mlflow.db", "temporaries", root=store)
+    assert not any(p.exists() for p in dead) and live.exists()

@@ -3,7 +3,7 @@
 A dataset is written into ``.<name>.tmp-<pid>`` next to ``<name>`` and renamed into place with
 ``os.replace`` only after every file is written, so a directory named ``<name>`` is always complete.
 An interrupted writer leaves only its hidden tmp directory; readers never look at dot-directories,
-and the next writer removes tmp directories whose process is gone. No fsync: a power cut may lose
+and the next writer in the folder removes tmp directories whose process is gone. No fsync: a power cut may lose
 the dataset, but a crash of the writer cannot leave a partial one under the real name.
 """
 
@@ -12,34 +12,35 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import re
 import shutil
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from guidepipe.files import process_alive
+from guidepipe.files import remove_dead_temporaries
 
 TMP_MARK = ".tmp-"
 OLD_MARK = ".old-"  # an old dataset moved aside while being replaced
+STALE = re.compile(rf"\..+({re.escape(TMP_MARK)}|{re.escape(OLD_MARK)})(?P<pid>\d+)")  # any dataset's
 
 
 def tmp_path(target: Path, pid: int | None = None) -> Path:
     return target.parent / f".{target.name}{TMP_MARK}{os.getpid() if pid is None else pid}"
 
 
+def old_path(target: Path) -> Path:
+    return target.parent / f".{target.name}{OLD_MARK}{os.getpid()}"
+
+
 def clean_stale(target: Path) -> list[Path]:
-    """Remove tmp (and moved-aside old) directories of ``target`` left by writers that no longer run."""
-    removed = []
-    prefixes = (f".{target.name}{TMP_MARK}", f".{target.name}{OLD_MARK}")
-    if not target.parent.is_dir():
-        return removed
-    for entry in target.parent.iterdir():
-        prefix = next((p for p in prefixes if entry.name.startswith(p)), None)
-        if prefix is None:
-            continue
-        pid = entry.name[len(prefix) :]
-        if pid.isdigit() and (int(pid) == os.getpid() or not process_alive(int(pid))):
-            shutil.rmtree(entry, ignore_errors=True)
-            removed.append(entry)
+    """Remove the tmp and moved-aside old directories beside ``target`` that writers which no longer
+    run left, of any dataset of the folder (a killed writer's name may never be written again), and
+    this process's own of ``target``, which it is about to make."""
+    removed = remove_dead_temporaries(target.parent, STALE)
+    for own in (tmp_path(target), old_path(target)):
+        if own.exists():
+            shutil.rmtree(own, ignore_errors=True)
+            removed.append(own)
     return removed
 
 
@@ -95,7 +96,7 @@ def _replace(tmp: Path, target: Path) -> bool:
     """Move ``target`` aside, rename ``tmp`` in and remove the old one; False if ``target`` went or
     came back in between (the caller looks again)."""
     # A directory cannot be replaced by rename while it has files: move the old one aside first.
-    old = target.parent / f".{target.name}{OLD_MARK}{os.getpid()}"
+    old = old_path(target)
     shutil.rmtree(old, ignore_errors=True)
     try:
         os.replace(target, old)

@@ -96,3 +96,20 @@ def test_a_rename_onto_a_name_taken_meanwhile_is_retried_not_lost(tmp_path, monk
         (tmp / "mine").write_text("mine")
     assert asked == [target] and [p.name for p in target.iterdir()] == ["theirs"]
     assert [p.name for p in tmp_path.iterdir()] == ["ds"]
+
+
+def test_a_writer_removes_every_dead_writers_tmp_of_the_folder(tmp_path):
+    """Only the same target's tmp dirs were removed: a killed run of another config (another name)
+    left its `.other.tmp-<pid>` for good."""
+    dead_pid = 2**22 + 12345
+    dead = [
+        tmp_path / f".other.tmp-{dead_pid}",
+        tmp_path / f".third.old-{dead_pid}",
+        tmp_path / f".x.json.tmp-{dead_pid}",
+    ]
+    live = [tmp_path / ".other.tmp-1", tmp_path / f".another.tmp-{os.getpid()}"]  # pid 1, and this process
+    for path in dead + live:
+        path.mkdir() if "json" not in path.name else path.write_text("{")
+    with atomic_dir(tmp_path / "ds") as tmp:
+        (tmp / "a.txt").write_text("1")
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["ds", *(p.name for p in live)])
