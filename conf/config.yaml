@@ -36,3 +36,7 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  job_logging:
+    loggers:
+      torch._subclasses.fake_tensor:  # its cache statistics, logged at exit: lines after the interrupt note
+        level: WARNING

@@ -464,3 +464,21 @@ def test_a_caught_ctrl_c_ends_python_dash_m_with_its_status_not_sigint(tmp_path)
         [sys.executable, "-m", "interrupted"], capture_output=True, text=True, env=env, timeout=60
     )
     assert result.returncode == 130 and "guidepipe collect: interrupted." in result.stderr
+
+
+def test_nothing_is_logged_after_a_stage_ends_by_torch_at_exit(tmp_path):
+    """A Ctrl-C during torch's start-up cut its logging set-up short, and the job's INFO logging then
+    printed torch's FakeTensor cache statistics (3 lines, at exit) after the interrupt note."""
+    script = (
+        "import logging, sys\n"
+        "import torch\n"
+        "logging.getLogger('torch').setLevel(logging.NOTSET)  # as if torch's logging set-up was cut short\n"
+        "from guidepipe.cli import main\n"
+        "main(sys.argv[1:])\n"
+    )
+    args = ["collect", "collect.games=2", "collect.max_steps=20", f"paths.root={tmp_path}", "tracking=none"]
+    result = subprocess.run(
+        [sys.executable, "-c", script, *args], capture_output=True, text=True, timeout=120
+    )
+    assert result.returncode == 0, result.stderr
+    assert "FakeTensor" not in result.stdout + result.stderr
