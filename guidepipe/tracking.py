@@ -342,6 +342,10 @@ class MultirunParent(Callback):
         info = {"run_id": run.info.run_id, "uri": tracker.uri, "local": launcher in LOCAL_LAUNCHERS}
         (sweep_dir / PARENT_FILE).write_text(json.dumps(info))
         _open_sweeps.append(info)
+        try:  # after the parent file: the jobs find their parent whatever happens here
+            _log_sweep_config(client, run.info.run_id, config)
+        except Exception as err:  # Hydra would drop the error without a word
+            print(f"note: the sweep's config was not logged to its MLflow run ({type(err).__name__}: {err}).")
 
     def on_multirun_end(self, config: Any, **kwargs: Any) -> None:
         path = Path(str(config.hydra.sweep.dir)) / PARENT_FILE
@@ -350,6 +354,27 @@ class MultirunParent(Callback):
 
 
 _open_sweeps: list[dict] = []  # parent runs this process opened and has not ended
+
+
+def _log_sweep_config(client: Any, run_id: str, config: Any) -> None:
+    """The sweep's config on its parent run, as a job's on its own: flattened as params (a swept key
+    holds its values as given, ``128,256``, not the default the sweep config has) and whole as
+    ``config.yaml``."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from mlflow.entities import Param
+    from omegaconf import OmegaConf
+
+    body = OmegaConf.to_container(config, resolve=False)
+    body.pop("hydra", None)
+    with contextlib.suppress(Exception):  # an interpolation only a job resolves: the config as written
+        body = OmegaConf.to_container(OmegaConf.create(body), resolve=True)
+    params = flatten(body)
+    parsed = OverridesParser.create().parse_overrides(list(config.hydra.overrides.task))
+    params |= {o.get_key_element(): o.input_line.split("=", 1)[1] for o in parsed if o.is_sweep_override()}
+    items = [Param(k, str(v)[:6000]) for k, v in params.items()]
+    for start in range(0, len(items), 100):  # MLflow takes at most 100 params a request
+        client.log_batch(run_id, params=items[start : start + 100])
+    client.log_dict(run_id, body, "config.yaml")
 
 
 def end_sweep(info: dict, status: str) -> None:

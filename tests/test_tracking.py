@@ -142,6 +142,12 @@ def test_multirun_gives_one_parent_with_a_child_per_job(tmp_path, launcher):
     assert parents[0].info.status == "FINISHED"
     assert "model.critic_width=128,256" in parents[0].data.tags["sweep"].split()
     assert parents[0].data.tags["launcher"] == launcher
+    # the sweep's config on the parent too (DESIGN.md 8): the swept key as swept, the rest as the jobs'
+    params = parents[0].data.params
+    assert params["model.critic_width"] == "128,256" and params["stage"] == "train"
+    assert "train.lr" in params and "hydra.run.dir" not in params
+    (artifact,) = client.list_artifacts(parents[0].info.run_id)
+    assert artifact.path == "config.yaml"
     (parent_file,) = tmp_path.rglob("multirun/train/*/mlflow_parent.json")  # one sweep dir for all jobs
     assert parent_file.parent.name.rsplit("-", 1)[1].isdigit()
 
