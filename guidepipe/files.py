@@ -8,15 +8,27 @@ import hashlib
 import os
 import re
 import shutil
+import socket
 import time
 from pathlib import Path
 
 from omegaconf import DictConfig
 
-# ``.<name>.tmp-<pid>``: atomic_write_text's files and guidepipe.data.atomic's directories
-TMP_PID = re.compile(r"\..+\.tmp-(?P<pid>\d+)")
-# ``.<name>.<pid>.tmp``: checkpoint files (guidepipe.algos.checkpoint) and their copies
-PID_TMP = re.compile(r"\..+\.(?P<pid>\d+)\.tmp")
+# This machine's name as temporaries carry it: in a folder several machines share (a cluster's), a
+# temporary's pid says whether its writer still runs only on the machine that wrote it.
+HOST = re.sub(r"[^A-Za-z0-9]+", "-", socket.gethostname()).strip("-") or "host"
+# A temporary's writer as ``writer_tag`` spells it, ``<pid>-<host>``; those of older versions: ``<pid>``.
+WRITER = r"(?P<pid>\d+)(?:-(?P<host>[A-Za-z0-9-]+))?"
+# ``.<name>.tmp-<writer>``: atomic_write_text's files and guidepipe.data.atomic's directories
+TMP_PID = re.compile(rf"\..+\.tmp-{WRITER}")
+# ``.<name>.<writer>.tmp``: checkpoint files (guidepipe.algos.checkpoint) and their copies
+PID_TMP = re.compile(rf"\..+\.{WRITER}\.tmp")
+MAX_PID = 2**31 - 1  # what a pid can be (os.kill refuses more): a larger number in a name is no writer's
+
+
+def writer_tag(pid: int | None = None) -> str:
+    """``<pid>-<host>``: the writer of a temporary, as its name carries it."""
+    return f"{os.getpid() if pid is None else pid}-{HOST}"
 
 
 def atomic_write_text(path: Path, text: str) -> None:
@@ -24,7 +36,7 @@ def atomic_write_text(path: Path, text: str) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     remove_dead_temporaries(path.parent, TMP_PID)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp = path.with_name(f".{path.name}.tmp-{writer_tag()}")
     tmp.write_text(text)
     os.replace(tmp, path)
 
@@ -62,15 +74,24 @@ def process_alive(pid: int) -> bool:
     return True
 
 
+def _writer_gone(pid: int, host: str | None) -> bool:
+    """Whether the writer of a temporary is known to have ended: a process of this machine (or, for
+    an older version's name without a host, of any) that no longer runs."""
+    if (host is not None and host != HOST) or pid == os.getpid() or pid > MAX_PID:
+        return False
+    return not process_alive(pid)
+
+
 def remove_dead_temporaries(folder: Path, pattern: re.Pattern[str]) -> list[Path]:
     """Remove the files and folders in ``folder`` whose whole name ``pattern`` matches and whose
-    writer, the process its group ``pid`` names, no longer runs: what a killed writer left. Those of
-    live processes and of this one are left alone (they may be being written)."""
+    writer, the process its groups ``pid`` (and ``host``) name, no longer runs: what a killed writer
+    left. Those of live processes, of this one and of other machines are left alone (they may be
+    being written)."""
     removed = []
     with contextlib.suppress(FileNotFoundError, NotADirectoryError):
         for entry in Path(folder).iterdir():
             match = pattern.fullmatch(entry.name)
-            if match is None or int(match["pid"]) == os.getpid() or process_alive(int(match["pid"])):
+            if match is None or not _writer_gone(int(match["pid"]), match.groupdict().get("host")):
                 continue
             if entry.is_dir() and not entry.is_symlink():
                 shutil.rmtree(entry, ignore_errors=True)

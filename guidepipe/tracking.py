@@ -30,7 +30,7 @@ from typing import Any, Protocol
 from hydra.experimental.callback import Callback
 
 from guidepipe.errors import GuidepipeError
-from guidepipe.files import process_alive, remove_dead_temporaries
+from guidepipe.files import process_alive, remove_dead_temporaries, writer_tag
 
 PARENT_FILE = "mlflow_parent.json"
 HOST_TAG, PID_TAG = "host", "pid"  # where a run's process runs (end_dead_runs)
@@ -144,7 +144,7 @@ def _create_sqlite_store(mlflow: Any, uri: str) -> bool:
     remove_dead_temporaries(db.parent, _sqlite_tmp_pattern(db))
     if db.exists():
         return True
-    tmp = db.with_name(f".{db.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}")
+    tmp = db.with_name(f".{db.name}.tmp-{writer_tag()}-{uuid.uuid4().hex[:8]}")
     try:
         mlflow.MlflowClient(tracking_uri=f"sqlite:///{tmp}{query}").search_experiments(max_results=1)
         try:
@@ -186,7 +186,8 @@ def end_dead_runs(client: Any) -> list[str]:
 
 def _sqlite_tmp_pattern(db: Path) -> re.Pattern[str]:
     """The names of ``_create_sqlite_store``'s temporary databases (and SQLite's files beside them)."""
-    return re.compile(rf"\.{re.escape(db.name)}\.tmp-(?P<pid>\d+)-[0-9a-f]+(-journal|-wal|-shm)?")
+    host = r"(?:-(?P<host>[A-Za-z0-9-]+?))?"  # writer_tag's host (names of older versions have none)
+    return re.compile(rf"\.{re.escape(db.name)}\.tmp-(?P<pid>\d+){host}-[0-9a-f]{{8}}(-journal|-wal|-shm)?")
 
 
 def _sqlite_path(uri: str) -> tuple[str, str]:

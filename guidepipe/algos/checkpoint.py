@@ -15,7 +15,7 @@ from pathlib import Path
 import torch
 
 from guidepipe.errors import GuidepipeError
-from guidepipe.files import PID_TMP, remove_dead_temporaries
+from guidepipe.files import PID_TMP, remove_dead_temporaries, writer_tag
 
 FORMAT = "guidepipe-checkpoint"
 VERSION = 1
@@ -33,7 +33,7 @@ def atomic_save(obj: dict, path: Path) -> None:
     """Write beside the target, then rename: a checkpoint file that exists is complete."""
     path.parent.mkdir(parents=True, exist_ok=True)
     remove_dead_temporaries(path.parent, PID_TMP)  # a killed training's half-written last.pt
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp = path.with_name(f".{path.name}.{writer_tag()}.tmp")
     # Through a file object: torch names the zip's records after a path it is given (here the
     # temporary name, with the pid), so the same training would not give the same bytes.
     with open(tmp, "wb") as f:

@@ -17,19 +17,19 @@ import shutil
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from guidepipe.files import remove_dead_temporaries
+from guidepipe.files import WRITER, remove_dead_temporaries, writer_tag
 
 TMP_MARK = ".tmp-"
 OLD_MARK = ".old-"  # an old dataset moved aside while being replaced
-STALE = re.compile(rf"\..+({re.escape(TMP_MARK)}|{re.escape(OLD_MARK)})(?P<pid>\d+)")  # any dataset's
+STALE = re.compile(rf"\..+({re.escape(TMP_MARK)}|{re.escape(OLD_MARK)}){WRITER}")  # any dataset's
 
 
 def tmp_path(target: Path, pid: int | None = None) -> Path:
-    return target.parent / f".{target.name}{TMP_MARK}{os.getpid() if pid is None else pid}"
+    return target.parent / f".{target.name}{TMP_MARK}{writer_tag(pid)}"
 
 
 def old_path(target: Path) -> Path:
-    return target.parent / f".{target.name}{OLD_MARK}{os.getpid()}"
+    return target.parent / f".{target.name}{OLD_MARK}{writer_tag()}"
 
 
 def clean_stale(target: Path) -> list[Path]:

@@ -23,7 +23,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from guidepipe.cores import cores
-from guidepipe.files import PID_TMP, remove_dead_temporaries, sha256
+from guidepipe.files import PID_TMP, remove_dead_temporaries, sha256, writer_tag
 from guidepipe.stages.checkpoints import (
     best_loads,
     checkpoint_dir,
@@ -52,7 +52,7 @@ def _run_dir(cfg: DictConfig) -> Path:
 
 def _copy_atomic(src: Path, dst: Path) -> None:
     remove_dead_temporaries(dst.parent, PID_TMP)
-    tmp = dst.with_name(f".{dst.name}.{os.getpid()}.tmp")
+    tmp = dst.with_name(f".{dst.name}.{writer_tag()}.tmp")
     shutil.copy2(src, tmp)
     os.replace(tmp, dst)
 

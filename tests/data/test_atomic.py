@@ -8,13 +8,14 @@ import pytest
 
 from guidepipe.data import atomic
 from guidepipe.data.atomic import atomic_dir, clean_stale
+from guidepipe.files import HOST
 
 
 def test_complete_directory_appears_only_at_the_end(tmp_path):
     target = tmp_path / "ds"
     with atomic_dir(target) as tmp:
         (tmp / "a.txt").write_text("1")
-        assert not target.exists() and tmp.name == f".ds.tmp-{os.getpid()}"
+        assert not target.exists() and tmp.name == f".ds.tmp-{os.getpid()}-{HOST}"
     assert (target / "a.txt").read_text() == "1"
     assert [p.name for p in tmp_path.iterdir()] == ["ds"]
 
@@ -113,3 +114,25 @@ def test_a_writer_removes_every_dead_writers_tmp_of_the_folder(tmp_path):
     with atomic_dir(tmp_path / "ds") as tmp:
         (tmp / "a.txt").write_text("1")
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["ds", *(p.name for p in live)])
+
+
+def test_another_machines_temporaries_and_numbers_that_are_no_pid_are_left_alone(tmp_path):
+    """In a folder machines share (a cluster's), a pid of another machine says nothing here: its
+    temporaries were removed while being written. A name with a number no pid can be broke every
+    atomic write in the folder (os.kill: OverflowError)."""
+    from guidepipe.files import atomic_write_text
+
+    dead_pid = 2**22 + 12345
+    kept = [
+        tmp_path / f".other.tmp-{dead_pid}-another-node",
+        tmp_path / f".x.json.tmp-{dead_pid}-another-node",
+        tmp_path / ".notes.txt.tmp-20251218013000",
+    ]
+    for path in kept:
+        path.write_text("being written")
+    mine = tmp_path / f".mine.tmp-{dead_pid}-{HOST}"
+    mine.mkdir()
+    atomic_write_text(tmp_path / "y.json", "{}")
+    with atomic_dir(tmp_path / "ds") as tmp:
+        (tmp / "a.txt").write_text("1")
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["ds", "y.json", *(p.name for p in kept)])

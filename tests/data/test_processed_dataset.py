@@ -13,6 +13,7 @@ from guidepipe.data import keys, processed
 from guidepipe.data.processed import load_processed, read_processed, write_processed
 from guidepipe.data.transitions import build_transitions
 from guidepipe.errors import GuidepipeError
+from guidepipe.files import writer_tag
 
 S = 4
 
@@ -186,7 +187,7 @@ def test_killed_writer_leaves_only_a_hidden_tmp_that_the_next_write_removes(tmp_
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert not target.exists()
-    assert [p.name for p in target.parent.iterdir()] == [f".p.tmp-{proc.pid}"]
+    assert [p.name for p in target.parent.iterdir()] == [f".p.tmp-{writer_tag(proc.pid)}"]
     with pytest.raises(GuidepipeError, match="does not exist"):
         read_processed(target)
     write_processed(target, chunks(len(table))[0], (3,), "float32", table, {})
