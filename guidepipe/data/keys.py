@@ -58,11 +58,11 @@ def sections(cfg: DictConfig, names: tuple[str, ...]) -> dict[str, Any]:
 
 def schema_defaults(section: str) -> dict[str, Any]:
     """A section of the typed schema's defaults (a copy: callers may change it)."""
-    return copy.deepcopy(_allschema_defaults()[section])
+    return copy.deepcopy(_all_schema_defaults()[section])
 
 
 @functools.cache
-def _allschema_defaults() -> dict[str, Any]:  # building the schema takes ~40 ms: once per process
+def _all_schema_defaults() -> dict[str, Any]:  # building the schema takes ~40 ms: once per process
     from guidepipe.config import GuidepipeConfig
 
     return OmegaConf.to_container(OmegaConf.structured(GuidepipeConfig), resolve=True)

@@ -28,29 +28,37 @@ def checkpoint_key(cfg: DictConfig) -> str:
     from guidepipe.representations.base import SCHEMA_VERSION
     from guidepipe.stages.collect import raw_config
 
-    parts = sections(cfg, TRAIN_SECTIONS)
+    parts = sections(unread_held(cfg), TRAIN_SECTIONS)
     parts["train"] = {k: v for k, v in parts["train"].items() if k not in NOT_HASHED_TRAIN}
     # a model of data or features made by older code is not reused; the simulator's version where the
     # raw data has one (scripted games, not recordings)
     parts["versions"] = {"features_schema": SCHEMA_VERSION}
     parts["versions"].update({k: v for k, v in raw_config(cfg).items() if k == "simulator"})
-    _hold_unread_at_defaults(cfg, parts)
     if cfg.model.filter == "none":
         parts["model"] = {k: v for k, v in parts["model"].items() if k in BC_MODEL_KEYS}
         return f"bc-{cfg.repr.name}-{digest(parts)}"
     return f"{cfg.model.name}-w{cfg.model.critic_width}-{cfg.repr.name}-{digest(parts)}"
 
 
-def _hold_unread_at_defaults(cfg: DictConfig, parts: dict) -> None:
-    """Settings the training does not read, at the schema's defaults, so they address nothing (a
-    sweep over ``model.beta`` with the binary filter trained one model three times)."""
+def unread_held(cfg: DictConfig) -> DictConfig:
+    """``cfg`` with the settings its training does not read at the schema's defaults, so they address
+    nothing and the model records what it learned with (a sweep over ``model.beta`` with the binary
+    filter trained one model three times, and one address held files of other bytes)."""
+    import copy
+
+    from omegaconf import open_dict
+
     from guidepipe.data.keys import schema_defaults
 
-    if cfg.model.filter == "binary":  # 1[A > 0]: no temperature, no cap, and scaling keeps the sign
-        defaults = schema_defaults("model")
-        parts["model"].update({k: defaults[k] for k in BINARY_UNREAD})
-    if cfg.repr.name != "lidar":  # only lidar features have mirrors (representations.symmetry)
-        parts["train"]["augment"] = schema_defaults("train")["augment"]
+    held = copy.deepcopy(cfg)
+    with open_dict(held):
+        if held.model.filter == "binary":  # 1[A > 0]: no temperature, no cap, and scaling keeps the sign
+            defaults = schema_defaults("model")
+            for key in BINARY_UNREAD:
+                held.model[key] = defaults[key]
+        if held.repr.name != "lidar":  # only lidar features have mirrors (representations.symmetry)
+            held.train.augment = schema_defaults("train")["augment"]
+    return held
 
 
 def checkpoint_dir(cfg: DictConfig) -> Path:

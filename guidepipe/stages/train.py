@@ -32,6 +32,7 @@ from guidepipe.stages.checkpoints import (
     learned_from,
     relative_to_root,
     shorter_run,
+    unread_held,
 )
 from guidepipe.stages.variants import agent_name
 
@@ -105,6 +106,7 @@ def run(cfg: DictConfig, tracker) -> dict:
     from guidepipe.data.processed import load_processed
 
     _recordings_unchanged(cfg)
+    cfg = unread_held(cfg)  # the model is trained, addressed and recorded with what it reads
     stable = checkpoint_dir(cfg)
     force = bool(cfg.train.get("force", False))
     usable = (stable / "best.pt").exists() and not force and best_loads(stable / "best.pt")

@@ -365,3 +365,16 @@ def test_the_same_training_writes_the_same_best_pt_however_it_was_launched(compo
         set(kept["config"]) == set(checkpoints.TRAIN_SECTIONS) and "progress" not in kept["config"]["train"]
     )
     assert not Path(kept["dataset"]["path"]).is_absolute()
+
+
+def test_settings_the_training_does_not_read_give_the_same_file(compose_cfg):
+    """The address held beta at its default for the binary filter, but best.pt recorded the beta given:
+    one address held files of other bytes, which evaluate (it hashes best.pt) took for other models."""
+    cfg = compose_cfg(*FAST, "model.filter=binary", "train.epochs=1", stage="train")
+    write_processed_like(cfg)
+    first = Path(train.run(cfg, NullTracker())["checkpoint"])
+    written = first.read_bytes()
+    again = train.run(_changed(cfg, **{"model.beta": 5.0, "train.augment": False, "train.force": True}),
+                      NullTracker())  # fmt: skip
+    assert Path(again["checkpoint"]) == first and first.read_bytes() == written
+    assert load_checkpoint(first)["model"]["beta"] == 1.0
