@@ -371,7 +371,8 @@ def _log_sweep_config(client: Any, run_id: str, config: Any) -> None:
         body = OmegaConf.to_container(OmegaConf.create(body), resolve=True)
     params = flatten(body)
     parsed = OverridesParser.create().parse_overrides(list(config.hydra.overrides.task))
-    params |= {o.get_key_element(): o.input_line.split("=", 1)[1] for o in parsed if o.is_sweep_override()}
+    # named as the config's keys (``+agent.checkpoints.x`` is agent.checkpoints.x; MLflow refuses a +)
+    params |= {o.key_or_group: o.input_line.split("=", 1)[1] for o in parsed if o.is_sweep_override()}
     items = [Param(k, str(v)[:6000]) for k, v in params.items()]
     for start in range(0, len(items), 100):  # MLflow takes at most 100 params a request
         client.log_batch(run_id, params=items[start : start + 100])

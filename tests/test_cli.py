@@ -449,6 +449,20 @@ def test_ctrl_c_while_the_config_is_composed_gives_the_note_not_a_traceback(
         cli.main([*args, "debug=true"])
 
 
+def _unhandled_interrupt_mark_found() -> bool:
+    import ctypes
+
+    try:
+        ctypes.c_int.in_dll(ctypes.pythonapi, "_Py_UnhandledKeyboardInterrupt")
+    except (AttributeError, ValueError, OSError):
+        return False
+    return True
+
+
+@pytest.mark.skipif(
+    not _unhandled_interrupt_mark_found(),
+    reason="this CPython keeps its unhandled-interrupt mark where guidepipe cannot clear it (README)",
+)
 def test_a_caught_ctrl_c_ends_python_dash_m_with_its_status_not_sigint(tmp_path):
     """A Ctrl-C that left an exec of a string (a dataclass being made) made `python -m guidepipe` end
     by SIGINT (status -2) after the note and sys.exit(130)."""

@@ -433,3 +433,26 @@ def test_a_killed_first_runs_temporary_store_is_removed(store):
         path.write_bytes(b"half a database")
     MlflowTracker("sqlite:///outputs/mlflow.db", "temporaries", root=store)
     assert not any(p.exists() for p in dead) and live.exists()
+
+
+def test_a_sweep_over_an_added_key_logs_it_under_the_configs_name(tmp_path):
+    """`+agent.checkpoints.mine=a.pt,b.pt` was logged as a param named with the +, which MLflow
+    refuses: the whole batch, and config.yaml after it, were not logged."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import open_dict
+
+    from guidepipe.config import register_configs
+    from guidepipe.tracking import MlflowTracker, _log_sweep_config
+
+    register_configs()
+    with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
+        cfg = compose("config", overrides=["stage=evaluate"], return_hydra_config=True)
+    with open_dict(cfg):
+        cfg.hydra.overrides.task = ["stage=evaluate", "+agent.checkpoints.mine=a.pt,b.pt", "seed=1,2"]
+    tracker = MlflowTracker("sqlite:///outputs/mlflow.db", "sweep", root=tmp_path)
+    client = tracker.mlflow.MlflowClient()
+    run = client.create_run(tracker.experiment_id, run_name="evaluate-sweep")
+    _log_sweep_config(client, run.info.run_id, cfg)
+    params = client.get_run(run.info.run_id).data.params
+    assert params["agent.checkpoints.mine"] == "a.pt,b.pt" and params["seed"] == "1,2"
+    assert [a.path for a in client.list_artifacts(run.info.run_id)] == ["config.yaml"]

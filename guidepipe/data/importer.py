@@ -249,7 +249,8 @@ def find_games(directory: Path, limit: int = 0) -> list[GameFiles]:
         )
     # the pairs that are read (a broken pair beyond collect.games is not, as a broken game there is not)
     numbers = sorted(set(games) | set(maps))
-    read = numbers if limit <= 0 else [n for n in numbers if n <= sorted(games)[limit - 1]]
+    last = sorted(games)[limit - 1] if limit > 0 else max(numbers)
+    read = [n for n in numbers if n <= last]
     for n in read:
         if n not in games:
             raise GuidepipeError(

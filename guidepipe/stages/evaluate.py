@@ -41,7 +41,7 @@ from guidepipe.evaluation.seeds import (
 from guidepipe.files import atomic_write_text, run_dir
 from guidepipe.progress import plays_progress, step_progress
 from guidepipe.stages.evaluate_cache import cache_dir, cached_rows, copy_results, store
-from guidepipe.stages.evaluate_plays import load_play, play_dir, store_play
+from guidepipe.stages.evaluate_plays import load_play, play_dirs, store_play
 from guidepipe.stages.variants import PLAN_SUFFIX, split_name
 
 PAIRED_KEYS = tuple(key for keys in PAIRED_COLUMNS.values() for key in keys)  # each with its interval
@@ -78,8 +78,12 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
         tracker.log_config(OmegaConf.to_container(cfg, resolve=True))
         cached = cached_rows(cache) if cfg.evaluate.reuse else None
         if cached is not None:
-            copy_results(cache, out)
-            _name_sources(out / "results.json", _learned_sources(agents))
+            try:
+                copy_results(cache, out)
+                _name_sources(out / "results.json", _learned_sources(agents))
+            except BaseException:  # interrupted: no results.csv without its results.json
+                _remove_outputs(out)
+                raise
             print(
                 f"evaluate: reusing {cache} (same agents, checkpoints, env and suites; evaluate.reuse=false replays)"
             )
@@ -206,7 +210,7 @@ def results_table(rows: list[dict]) -> pd.DataFrame:
 def _play_all(cfg: DictConfig, agents: dict, suites: list, obstacles: list[int]) -> dict:
     """Every agent on every suite: the plays stored before taken as they are (evaluate.reuse), the
     others played in ``evaluate.workers`` processes (guidepipe/evaluation/parallel.py) and stored."""
-    folders = {(name, i): play_dir(cfg, name, k) for i, k in enumerate(obstacles) for name in agents}
+    folders = play_dirs(cfg, agents, obstacles)
     played = {}
     if cfg.evaluate.reuse:
         played = {key: got for key, folder in folders.items() if (got := load_play(folder)) is not None}

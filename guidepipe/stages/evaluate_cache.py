@@ -5,6 +5,7 @@ and reused only when every file of an entry is there as it was stored."""
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from collections.abc import Callable
 from pathlib import Path
@@ -16,7 +17,7 @@ from guidepipe.data.keys import digest, resolved_human
 from guidepipe.env.params import SIMULATOR_VERSION
 from guidepipe.evaluation.agents import checkpoint_for
 from guidepipe.evaluation.seeds import split_seed, with_train_seed
-from guidepipe.files import sha256
+from guidepipe.files import sha256, writer_tag
 from guidepipe.stages.variants import split_name
 
 # 6: one header whoever played, results.json names its GIFs; 7: checksums.json, pull-away collisions;
@@ -126,17 +127,17 @@ def copy_results(cache: Path, out: Path) -> None:
         dirs_exist_ok=True,
         ignore=lambda folder, names: ["results.json", CHECKSUMS] if folder == str(cache) else [],
     )
-    shutil.copy2(cache / "results.json", out / "results.json")
-
-
-def _quiet(note: str) -> None:
-    """Drops a note already printed when the entry was looked up."""
+    partial = out / f".results.json.tmp-{writer_tag()}"
+    shutil.copy2(cache / "results.json", partial)
+    os.replace(partial, out / "results.json")  # whole or absent: it marks the run dir complete
 
 
 def store(out: Path, cache: Path) -> None:
     """Copy this run's results into the cache atomically (a cache entry that exists is complete)."""
     # an entry another run stored meanwhile is kept when it is whole (a reader may be copying it)
-    with atomic_dir(cache, keep_existing=lambda entry: cached_rows(entry, say=_quiet) is not None) as tmp:
+    with atomic_dir(
+        cache, keep_existing=lambda entry: cached_rows(entry, say=lambda _note: None) is not None
+    ) as tmp:
         for name in ("results.csv", "results.json", "games.parquet", "seed_summary.csv"):
             if (out / name).exists():  # seed_summary.csv: with evaluate.train_seeds only
                 shutil.copy2(out / name, tmp / name)

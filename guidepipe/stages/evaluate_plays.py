@@ -23,19 +23,32 @@ from guidepipe.files import sha256
 from guidepipe.stages.evaluate_cache import agent_settings, checkpoint_sha, played_on
 
 PLAYS_VERSION = 1
+SCRIPTED = ("baseline", "oracle")
 FILES = ("rollout.npz", "statistics.json")
 CHECKSUMS = "checksums.json"
 
 
-def play_dir(cfg: DictConfig, name: str, n_obstacles: int) -> Path:
-    """Where the play of agent ``name`` on the ``n_obstacles`` suite of this config is kept."""
-    key = played_on(cfg) | {
-        "suite": {"obstacles": n_obstacles, "games": int(cfg.evaluate.games), "seed": int(cfg.evaluate.seed)},
-        "agent": {"name": name, **agent_settings(cfg, [name]), "checkpoint": checkpoint_sha(cfg, name)},
-        "simulator": SIMULATOR_VERSION,
-        "plays_version": PLAYS_VERSION,
+def play_dirs(cfg: DictConfig, names, obstacles: list[int]) -> dict[tuple[str, int], Path]:
+    """Where the play of each agent of ``names`` on each suite (by index into ``obstacles``, the
+    suites' obstacle counts) of this config is kept."""
+    folder = Path(cfg.paths.root) / cfg.paths.outputs / "evaluate" / "plays"
+    games = played_on(cfg) | {"simulator": SIMULATOR_VERSION, "plays_version": PLAYS_VERSION}
+    suite = {"games": int(cfg.evaluate.games), "seed": int(cfg.evaluate.seed)}
+    agents = {name: {"name": name, **_settings_read(cfg, name)} for name in names}  # one hash a checkpoint
+    return {
+        (name, i): folder / digest(games | {"suite": suite | {"obstacles": k}, "agent": agents[name]})
+        for i, k in enumerate(obstacles)
+        for name in names
     }
-    return Path(cfg.paths.root) / cfg.paths.outputs / "evaluate" / "plays" / digest(key)
+
+
+def _settings_read(cfg: DictConfig, name: str) -> dict:
+    """What decides how agent ``name`` plays beyond the games: nothing for the baseline and the
+    scripted expert (they read no agent setting), the agent settings and checkpoint bytes for a
+    learned one."""
+    if name in SCRIPTED:
+        return {}
+    return {**agent_settings(cfg, [name]), "checkpoint": checkpoint_sha(cfg, name)}
 
 
 def load_play(folder: Path) -> tuple[Rollout, dict] | None:
@@ -44,7 +57,9 @@ def load_play(folder: Path) -> tuple[Rollout, dict] | None:
         return None
     try:
         stored = json.loads((folder / CHECKSUMS).read_text())
-        if any(not (folder / n).is_file() or stored.get(n) != sha256(folder / n) for n in FILES):
+        if not isinstance(stored, dict) or any(
+            not (folder / n).is_file() or stored.get(n) != sha256(folder / n) for n in FILES
+        ):
             raise ValueError("a file changed since it was stored")
         with np.load(folder / "rollout.npz") as arrays:
             rollout = Rollout(**{field: arrays[field] for field in Rollout.__dataclass_fields__})

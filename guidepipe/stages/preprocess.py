@@ -133,10 +133,6 @@ def reusable(target, raw: RawDataset, say: Callable[[str], None] = print) -> dic
     return meta
 
 
-def _quiet(note: str) -> None:
-    """Drops a note already printed when the target was looked at before building."""
-
-
 def _without_advice(message: str) -> str:
     """A processed-data refusal without its "delete ... and run preprocess again", which this does."""
     advice = r"[;.]?\s*(The file is corrupted or another tool wrote it; )?[Dd]elete (\S+|the folder|the dataset folder) and run preprocess again\.?"
@@ -231,7 +227,7 @@ def build(cfg: DictConfig, raw: RawDataset, target, console: Console) -> dict:
             dtype,
             table,
             meta,
-            keep_existing=lambda found: reusable(found, raw, say=_quiet) is not None,
+            keep_existing=lambda found: reusable(found, raw, say=lambda _note: None) is not None,
         )
 
 

@@ -282,6 +282,9 @@ def test_another_set_of_agents_plays_only_the_plays_not_stored(compose_cfg, tmp_
     evaluate.run(compose_cfg("agent.agents=[oracle,baseline]", *common, stage="evaluate"), NullTracker(),
                  out_dir=tmp_path / "reordered")  # fmt: skip
     assert "4 of 4 plays were played before; playing 0" in capsys.readouterr().out
+    evaluate.run(compose_cfg("agent.agents=[baseline,oracle]", *common, "agent.temperature=0.3",
+                             stage="evaluate"), NullTracker(), out_dir=tmp_path / "hotter")  # fmt: skip
+    assert "4 of 4 plays were played before" in capsys.readouterr().out  # they read no agent setting
     for play in (tmp_path / "outputs" / "evaluate" / "plays").iterdir():
         (play / "rollout.npz").write_bytes(b"damaged")
     evaluate.run(compose_cfg("agent.agents=[oracle]", *common, stage="evaluate"), NullTracker(),
