@@ -153,7 +153,7 @@ from guidepipe.evaluation.rollout import make_suite, play
 
 class Slow(BaselineAgent):
     def act(self, state):
-        print(os.getpid(), flush=True)
+        os.write(1, f"{os.getpid()}\\n".encode())  # one write: the two workers' lines never interleave
         time.sleep(0.2)
         return super().act(state)
 
@@ -183,7 +183,7 @@ def test_workers_end_when_the_evaluation_is_killed():
         while len(workers) < 2:
             line = parent.stdout.readline()
             assert line, "the evaluation ended before both workers played"
-            workers.add(int(line))
+            workers.update(int(pid) for pid in line.split())
     finally:
         parent.kill()
         parent.wait()
