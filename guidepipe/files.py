@@ -41,6 +41,15 @@ def atomic_write_text(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
+def atomic_copy(src: Path, dst: Path) -> None:
+    """Copy to a temporary sibling, then rename: ``dst`` is the whole copy or what it was before."""
+    dst = Path(dst)
+    remove_dead_temporaries(dst.parent, TMP_PID)
+    tmp = dst.with_name(f".{dst.name}.tmp-{writer_tag()}")
+    shutil.copy2(src, tmp)
+    os.replace(tmp, dst)
+
+
 def run_dir(cfg: DictConfig, stage: str) -> Path:
     """Hydra's output dir for this job, or outputs/<stage>/<time> outside a Hydra run (tests, API)."""
     try:

@@ -50,13 +50,16 @@ def unread_held(cfg: DictConfig) -> DictConfig:
 
     from guidepipe.data.keys import schema_defaults
 
+    binary, mirrored = cfg.model.filter == "binary", cfg.repr.name == "lidar"
+    if not binary and mirrored:  # the default models read everything: no copy (called per address)
+        return cfg
     held = copy.deepcopy(cfg)
     with open_dict(held):
-        if held.model.filter == "binary":  # 1[A > 0]: no temperature, no cap, and scaling keeps the sign
+        if binary:  # 1[A > 0]: no temperature, no cap, and scaling keeps the sign
             defaults = schema_defaults("model")
             for key in BINARY_UNREAD:
                 held.model[key] = defaults[key]
-        if held.repr.name != "lidar":  # only lidar features have mirrors (representations.symmetry)
+        if not mirrored:  # only lidar features have mirrors (representations.symmetry)
             held.train.augment = schema_defaults("train")["augment"]
     return held
 

@@ -40,7 +40,7 @@ from guidepipe.evaluation.seeds import (
 )
 from guidepipe.files import atomic_write_text, run_dir
 from guidepipe.progress import plays_progress, step_progress
-from guidepipe.stages.evaluate_cache import cache_dir, cached_rows, copy_results, store
+from guidepipe.stages.evaluate_cache import SCRIPTED, cache_dir, cached_rows, copy_results, store
 from guidepipe.stages.evaluate_plays import load_play, play_dirs, store_play
 from guidepipe.stages.variants import PLAN_SUFFIX, split_name
 
@@ -58,7 +58,7 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
     out = out_dir or run_dir(cfg, "evaluate")
     cache = cache_dir(cfg, agents)
     tags = {"stage": "evaluate", "env": cfg.env.name, "human": cfg.human.name}
-    learned = [name for name in agents if name not in ("baseline", "oracle")]
+    learned = [name for name in agents if name not in SCRIPTED]
     tags |= source_tags(_learned_sources(agents).values())  # whose checkpoints played
     config_data = dataset_tags(cfg)
     if tags.get("dataset") == config_data["dataset"]:  # the config's own data: its hash too

@@ -5,7 +5,6 @@ and reused only when every file of an entry is there as it was stored."""
 from __future__ import annotations
 
 import json
-import os
 import shutil
 from collections.abc import Callable
 from pathlib import Path
@@ -17,13 +16,14 @@ from guidepipe.data.keys import digest, resolved_human
 from guidepipe.env.params import SIMULATOR_VERSION
 from guidepipe.evaluation.agents import checkpoint_for
 from guidepipe.evaluation.seeds import split_seed, with_train_seed
-from guidepipe.files import sha256, writer_tag
+from guidepipe.files import atomic_copy, sha256
 from guidepipe.stages.variants import split_name
 
 # 6: one header whoever played, results.json names its GIFs; 7: checksums.json, pull-away collisions;
 # 8: results.json holds figures as results.csv does (not rounded to 10 digits)
 RESULTS_VERSION = 8
 CHECKSUMS = "checksums.json"  # sha256 of every other file of an entry, written last
+SCRIPTED = ("baseline", "oracle")  # the agents that play without a checkpoint
 
 
 def cache_dir(cfg: DictConfig, agents: dict) -> Path:
@@ -74,7 +74,7 @@ def checkpoint_sha(cfg: DictConfig, name: str) -> str | None:
     """The sha256 of the checkpoint learned agent ``name`` plays (None for baseline, oracle)."""
     base, seed = split_seed(name)
     seeded = cfg if seed is None else with_train_seed(cfg, seed)
-    path = checkpoint_for(seeded, base) if name not in ("baseline", "oracle") else None
+    path = checkpoint_for(seeded, base) if name not in SCRIPTED else None
     return sha256(path) if path is not None and path.exists() else None
 
 
@@ -127,9 +127,9 @@ def copy_results(cache: Path, out: Path) -> None:
         dirs_exist_ok=True,
         ignore=lambda folder, names: ["results.json", CHECKSUMS] if folder == str(cache) else [],
     )
-    partial = out / f".results.json.tmp-{writer_tag()}"
-    shutil.copy2(cache / "results.json", partial)
-    os.replace(partial, out / "results.json")  # whole or absent: it marks the run dir complete
+    atomic_copy(
+        cache / "results.json", out / "results.json"
+    )  # whole or absent: it marks the run dir complete
 
 
 def store(out: Path, cache: Path) -> None:

@@ -20,10 +20,9 @@ from guidepipe.data.keys import digest
 from guidepipe.env.params import SIMULATOR_VERSION
 from guidepipe.evaluation.rollout import Rollout
 from guidepipe.files import sha256
-from guidepipe.stages.evaluate_cache import agent_settings, checkpoint_sha, played_on
+from guidepipe.stages.evaluate_cache import SCRIPTED, agent_settings, checkpoint_sha, played_on
 
 PLAYS_VERSION = 1
-SCRIPTED = ("baseline", "oracle")
 FILES = ("rollout.npz", "statistics.json")
 CHECKSUMS = "checksums.json"
 

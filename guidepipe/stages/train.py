@@ -16,14 +16,12 @@ are guidepipe.stages.checkpoints).
 from __future__ import annotations
 
 import json
-import os
-import shutil
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
 from guidepipe.cores import cores
-from guidepipe.files import PID_TMP, remove_dead_temporaries, sha256, writer_tag
+from guidepipe.files import atomic_copy, sha256
 from guidepipe.stages.checkpoints import (
     best_loads,
     checkpoint_dir,
@@ -49,13 +47,6 @@ def _run_dir(cfg: DictConfig) -> Path:
     out = Path(HydraConfig.get().runtime.output_dir)
     # `all` trains several models in one Hydra run: each gets its own folder there
     return out if cfg.get("stage") == "train" else out / f"train-{checkpoint_key(cfg)}"
-
-
-def _copy_atomic(src: Path, dst: Path) -> None:
-    remove_dead_temporaries(dst.parent, PID_TMP)
-    tmp = dst.with_name(f".{dst.name}.{writer_tag()}.tmp")
-    shutil.copy2(src, tmp)
-    os.replace(tmp, dst)
 
 
 def _skip(cfg: DictConfig, tracker, stable: Path) -> dict:
@@ -244,8 +235,8 @@ def _finish(cfg, result, run_dir: Path, stable: Path, tracker) -> None:
         "best_sha256": sha256(result.best_path),
     }  # fmt: skip
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
-    _copy_atomic(run_dir / "summary.json", stable / "summary.json")
-    _copy_atomic(result.best_path, stable / "best.pt")  # last: best.pt's presence means "complete"
+    atomic_copy(run_dir / "summary.json", stable / "summary.json")
+    atomic_copy(result.best_path, stable / "best.pt")  # last: best.pt's presence means "complete"
     tracker.log_metrics({"best_val_acc": result.best_val_acc, "best_epoch": result.best_epoch})
     print(
         f"train: best val accuracy {100 * result.best_val_acc:.1f}% at epoch {result.best_epoch} "
