@@ -4,6 +4,7 @@ a process that wrote a file still runs."""
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import hashlib
 import os
 import re
@@ -108,3 +109,28 @@ def remove_dead_temporaries(folder: Path, pattern: re.Pattern[str]) -> list[Path
                 entry.unlink(missing_ok=True)
             removed.append(entry)
     return removed
+
+
+@contextlib.contextmanager
+def held_exclusively(lock: Path, waiting: str):
+    """Hold ``lock`` (a file, created if missing and never removed: removing a lock file lets a
+    third process lock a new file while the second holds the old one) against other processes for
+    the block. If another holds it, print ``waiting`` with its writer (``<pid>-<host>``) and wait:
+    the block then sees what the other left behind. Released when the holder ends, however it ends."""
+    lock = Path(lock)
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    with open(lock, "a+") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            print(f"note: {waiting} (process {f.read().strip() or 'unknown'}); waiting for it.", flush=True)
+            fcntl.flock(f, fcntl.LOCK_EX)
+        f.seek(0)
+        f.truncate()
+        f.write(writer_tag())
+        f.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)

@@ -38,7 +38,7 @@ from guidepipe.evaluation.seeds import (
     summary_rows,
     train_seeds,
 )
-from guidepipe.files import atomic_write_text, run_dir
+from guidepipe.files import TMP_PID, atomic_write_text, remove_dead_temporaries, run_dir, writer_tag
 from guidepipe.progress import plays_progress, step_progress
 from guidepipe.stages.evaluate_cache import SCRIPTED, cache_dir, cached_rows, copy_results, store
 from guidepipe.stages.evaluate_plays import load_play, play_dirs, store_play
@@ -269,7 +269,10 @@ def _game_table(agent: str, suite: str, rollout, loops, stalls) -> pd.DataFrame:
 
 
 def _write_games(path: Path, table: pd.DataFrame) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
+    """Write to a temporary sibling named by its writer, then rename (a killed writer's is removed
+    by the next write into the folder, as ``atomic_write_text``'s)."""
+    remove_dead_temporaries(path.parent, TMP_PID)
+    tmp = path.with_name(f".{path.name}.tmp-{writer_tag()}")
     table.to_parquet(tmp, index=False)
     tmp.replace(path)
 

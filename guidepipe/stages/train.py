@@ -21,7 +21,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from guidepipe.cores import cores
-from guidepipe.files import atomic_copy, sha256
+from guidepipe.files import atomic_copy, held_exclusively, sha256
 from guidepipe.stages.checkpoints import (
     best_loads,
     checkpoint_dir,
@@ -94,11 +94,19 @@ def _history(last: Path) -> list[dict]:
 
 
 def run(cfg: DictConfig, tracker) -> dict:
-    from guidepipe.data.processed import load_processed
-
     _recordings_unchanged(cfg)
     cfg = unread_held(cfg)  # the model is trained, addressed and recorded with what it reads
     stable = checkpoint_dir(cfg)
+    # One training per address at a time: the same model launched twice (two terminals, a parallel
+    # sweep whose values the training does not read) waits for the first and reuses its model.
+    lock = stable.with_name(f".{stable.name}.lock")
+    with held_exclusively(lock, f"{stable.name} is being trained by another process"):
+        return _run_held(cfg, tracker, stable)
+
+
+def _run_held(cfg: DictConfig, tracker, stable: Path) -> dict:
+    from guidepipe.data.processed import load_processed
+
     force = bool(cfg.train.get("force", False))
     usable = (stable / "best.pt").exists() and not force and best_loads(stable / "best.pt")
     taken = (

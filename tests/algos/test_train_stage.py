@@ -311,6 +311,59 @@ def test_failed_first_training_leaves_no_empty_checkpoint_folder(compose_cfg, mo
     assert not train.checkpoint_dir(cfg).exists()
 
 
+def test_the_same_training_launched_twice_at_once_waits_for_the_first_and_reuses_its_model(
+    compose_cfg, capsys
+):
+    """Both trained the same model into the same folder (two terminals, or a parallel sweep over a
+    value the training does not read, such as the binary filter's beta)."""
+    import threading
+
+    from guidepipe.files import held_exclusively
+
+    cfg = compose_cfg(*FAST, "model=bc", stage="train")
+    write_processed_like(cfg)
+    stable = train.checkpoint_dir(cfg)
+    second: dict = {}
+    with held_exclusively(stable.with_name(f".{stable.name}.lock"), "unused"):  # the first training
+        waiting = threading.Thread(target=lambda: second.update(train.run(cfg, NullTracker())))
+        waiting.start()
+        first = train._run_held(cfg, NullTracker(), stable)
+        assert waiting.is_alive()  # it waits while the first trains
+    waiting.join(timeout=60)
+    out = capsys.readouterr().out
+    assert not first["skipped"] and second["skipped"]
+    assert second["best_val_acc"] == first["best_val_acc"]
+    assert f"{stable.name} is being trained by another process" in out and "waiting for it" in out
+
+
+def test_a_lock_waits_for_its_holder_and_names_it(tmp_path, capsys):
+    import threading
+    import time
+
+    from guidepipe.files import held_exclusively, writer_tag
+
+    order = []
+    lock = tmp_path / ".x.lock"
+    with held_exclusively(lock, "x is busy"):
+        assert lock.read_text() == writer_tag()
+
+        def second():
+            with held_exclusively(lock, "x is busy"):
+                order.append("second")
+
+        thread = threading.Thread(target=second)
+        thread.start()
+        out, deadline = "", time.monotonic() + 30
+        while "waiting for it" not in out and time.monotonic() < deadline:
+            time.sleep(0.01)
+            out += capsys.readouterr().out
+        order.append("first done")
+    thread.join(timeout=10)
+    assert order == ["first done", "second"]
+    assert f"note: x is busy (process {writer_tag()}); waiting for it." in out
+    assert lock.exists()  # never removed (see held_exclusively)
+
+
 def test_training_threads_follow_the_config_then_omp_num_threads(monkeypatch):
     import os
 
