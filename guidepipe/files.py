@@ -116,21 +116,27 @@ def held_exclusively(lock: Path, waiting: str):
     """Hold ``lock`` (a file, created if missing and never removed: removing a lock file lets a
     third process lock a new file while the second holds the old one) against other processes for
     the block. If another holds it, print ``waiting`` with its writer (``<pid>-<host>``) and wait:
-    the block then sees what the other left behind. Released when the holder ends, however it ends."""
+    the block then sees what the other left behind. Released when the holder ends, however it ends.
+    Where no lock can be taken (a read-only folder, a filesystem without ``flock``) the block runs
+    unlocked, as before locks: what it writes says what is wrong, if anything."""
     lock = Path(lock)
-    lock.parent.mkdir(parents=True, exist_ok=True)
-    with open(lock, "a+") as f:
+    with contextlib.ExitStack() as stack:
         try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+            lock.parent.mkdir(parents=True, exist_ok=True)
+            f = stack.enter_context(open(lock, "a+"))
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                f.seek(0)
+                print(
+                    f"note: {waiting} (process {f.read().strip() or 'unknown'}); waiting for it.", flush=True
+                )
+                fcntl.flock(f, fcntl.LOCK_EX)
+            stack.callback(fcntl.flock, f, fcntl.LOCK_UN)
             f.seek(0)
-            print(f"note: {waiting} (process {f.read().strip() or 'unknown'}); waiting for it.", flush=True)
-            fcntl.flock(f, fcntl.LOCK_EX)
-        f.seek(0)
-        f.truncate()
-        f.write(writer_tag())
-        f.flush()
-        try:
-            yield
-        finally:
-            fcntl.flock(f, fcntl.LOCK_UN)
+            f.truncate()
+            f.write(writer_tag())
+            f.flush()
+        except OSError:  # a read-only folder, a filesystem without locks: unlocked
+            stack.close()
+        yield

@@ -364,6 +364,23 @@ def test_a_lock_waits_for_its_holder_and_names_it(tmp_path, capsys):
     assert lock.exists()  # never removed (see held_exclusively)
 
 
+def test_where_no_lock_can_be_taken_the_block_runs_unlocked(tmp_path, monkeypatch):
+    """A filesystem without flock (some network mounts answer ENOLCK) must not stop a training."""
+    import errno
+    import fcntl
+
+    from guidepipe.files import held_exclusively
+
+    def no_locks(fd, operation):
+        raise OSError(errno.ENOLCK, "No locks available")
+
+    monkeypatch.setattr(fcntl, "flock", no_locks)
+    ran = []
+    with held_exclusively(tmp_path / ".x.lock", "x is busy"):
+        ran.append(True)
+    assert ran == [True]
+
+
 def test_training_threads_follow_the_config_then_omp_num_threads(monkeypatch):
     import os
 
