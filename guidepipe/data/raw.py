@@ -147,7 +147,7 @@ def read_raw(directory: str | Path, missing_hint: str = "") -> RawDataset:
         raise GuidepipeError(
             f"{directory}/manifest.json has no content_hash (the sha256 of the parquet files, which says they "
             "are the files it describes). A tool that writes raw datasets should write them with "
-            'guidepipe.data.raw.write_raw, which adds it (README, "Data files").'
+            'guidepipe.data.raw.write_raw, which adds it (docs/reference.md, "Data files, for code that reads them").'
         )
     if content_hash(directory) != manifest.get("content_hash"):
         raise GuidepipeError(

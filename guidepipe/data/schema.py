@@ -19,7 +19,7 @@ EPISODE_MAX = np.iinfo(np.int32).max  # episode ids and steps are stored as int3
 # Raw and processed files are made by guidepipe, but another tool may write them too (a recorder).
 REMAKE = (
     "The file is corrupted or another tool wrote it: delete the dataset folder and make the dataset again, "
-    'or fix the tool that wrote it (README, "Data files", lists the columns and dtypes).'
+    'or fix the tool that wrote it (docs/reference.md, "Data files, for code that reads them", lists the columns and dtypes).'
 )
 
 FRAME_COLUMNS: dict[str, str] = {

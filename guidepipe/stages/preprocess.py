@@ -56,7 +56,7 @@ def load_raw(cfg: DictConfig) -> RawDataset:
                 f"{raw.path}/manifest.json: its config is this one, but its config_hash "
                 f"({raw.manifest.get('config_hash')}) is not that config's ({keys.digest(config)}). A tool that "
                 "writes raw datasets should write them with guidepipe.data.raw.write_raw and the hash of "
-                'guidepipe.stages.collect.fingerprint (README, "Data files").'
+                'guidepipe.stages.collect.fingerprint (docs/reference.md, "Data files, for code that reads them").'
             )
         renamed = keys.command("collect", cfg, raw_sections(cfg), without=("collect.name",))
         raise GuidepipeError(
