@@ -51,6 +51,11 @@ def at_least(key: str, low: float, what: str = "", integer: bool = False, **kw) 
     )
 
 
+def finite(key: str, what: str = "") -> Rule:
+    """Any number but NaN and +-inf (a weight whose sign is the user's to choose)."""
+    return Rule(key, lambda v, _: is_number(v, False), f"a finite number{_why(what)}")
+
+
 def above(key: str, low: float, what: str = "", integer: bool = False, **kw) -> Rule:
     return Rule(
         key, lambda v, _: is_number(v, integer) and v > low, f"{_kind(integer)} > {low}{_why(what)}", **kw

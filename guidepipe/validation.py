@@ -15,13 +15,14 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from guidepipe.config import PLAN_SEARCHES
+from guidepipe.config import PLAN_SEARCHES, RewardConfig
 from guidepipe.errors import ConfigError
 from guidepipe.rules import (
     Rule,
     above,
     at_least,
     every_entry,
+    finite,
     is_number,
     one_of,
     violations,
@@ -29,6 +30,8 @@ from guidepipe.rules import (
     without_repeats,
 )
 from guidepipe.stages.variants import split_name
+
+REWARD_TERMS = tuple(RewardConfig.__dataclass_fields__)
 
 # guidepipe.representations.NAMES, written out: importing the package here would load numpy for --help
 REPRS = ("world", "egocentric", "pixel", "lidar")
@@ -79,6 +82,8 @@ def _env_rules(s: str) -> list[Rule]:
             ),
         ),
         within(f"{s}.gamma", 0, 1, "discount factor", low_open=True),
+        # NaN or inf weights made every reward and return of a dataset or an evaluation NaN or inf
+        *(finite(f"{s}.rewards.{term}", "reward weight") for term in REWARD_TERMS),
     ]
 
 

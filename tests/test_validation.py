@@ -148,6 +148,10 @@ BAD = [
     ("collect.skills=[{name:a,weight:0.0}]", "weights add up to more than 0"),  # crashed in the guide
     ("evaluate.suites=[0,0]", "evaluate.suites=[0,0]"),  # two identical rows in results.csv
     ("collect_env.step_size=100", "shorter than collect_env.leash"),
+    # NaN weights: collect played every game, then blamed the file it wrote; evaluate wrote Infinity
+    ("collect_env.rewards.goal=nan", "collect_env.rewards.goal=nan"),
+    ("env.rewards.step=inf", "env.rewards.step=inf"),
+    ("env.rewards.human_collision=-inf", "env.rewards.human_collision=-inf"),
 ]
 
 EVALUATE_BAD = [

@@ -84,6 +84,9 @@ def test_repr_presets_in_code_mirror_conf_repr(name, monkeypatch, tmp_path):
         ({"n_obstacles": -1}, "n_obstacles=-1"),
         ({"human": {"eps": 0.2}}, "unknown human parameter(s) ['eps']"),
         ({"rewards": {"bogus": 1}}, "unknown rewards parameter(s) ['bogus']"),
+        ({"rewards": {"goal": float("nan")}}, "rewards.goal=nan is out of range"),  # a reward of nan
+        ({"rewards": {"step": "abc"}}, "rewards.step=abc is out of range"),  # numpy's ufunc error at step
+        ({"rewards": {"goal": None}}, "rewards.goal=None is out of range"),
     ],
 )
 def test_values_the_cli_refuses_are_refused_by_the_env_too(kwargs, named):
