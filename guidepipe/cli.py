@@ -90,6 +90,8 @@ def compose(stage: str, overrides: list[str], multirun: bool = False, ranges: bo
     from guidepipe.config_messages import config_message
     from guidepipe.validation import check_ranges
 
+    if stage not in STAGES:  # the config of no stage (``stage=trian``) composed, and ran nothing later
+        raise ConfigError(f"unknown stage {stage!r}: compose takes one of {', '.join(STAGES)}.")
     register_configs()
     _check_conf_dir()
     outer = GlobalHydra.instance().hydra  # a caller's own Hydra context (a notebook's), put back after
@@ -366,6 +368,18 @@ def _note_unread_sections(stage: str, overrides: list[str]) -> None:
         )
 
 
+def check_options(stage: str, overrides: list[str]) -> None:
+    """A dash option guidepipe does not take (Hydra's ``--info``, ``-cd``) was read as an override and
+    explained as a value to quote."""
+    unknown = [a for a in overrides if a.startswith("-") and a not in ("-h", "--help")]
+    if unknown:
+        raise ConfigError(
+            f"unknown option {unknown[0]}: `guidepipe {stage}` takes key=value overrides, -m (--multirun), "
+            "--help, and Hydra's printing flags --cfg job|hydra|all with --resolve and -p KEY; Hydra's other "
+            "flags are not passed on (GUIDEPIPE_CONF points at another conf/ folder)."
+        )
+
+
 def _main(args: list[str]) -> None:
     if not args:
         print_help()
@@ -389,7 +403,10 @@ def _main(args: list[str]) -> None:
     multirun = any(a in ("-m", "--multirun") for a in rest)
     printing, rest = split_hydra_flags(rest)
     overrides = expand_aliases([a for a in rest if a not in ("-m", "--multirun")])
+    if "--version" in overrides:
+        return _main(["--version"])
     try:
+        check_options(stage, overrides)
         check_printing(stage, printing, multirun)
         _note_unread_sections(stage, overrides)
         if any(a in ("-h", "--help") for a in overrides):

@@ -43,8 +43,33 @@ def check_printing(stage: str, flags: list[str], multirun: bool) -> None:
         raise ConfigError(
             f"--cfg takes job, hydra or all: `guidepipe {stage} --cfg job` prints the composed config."
         )
+    packages = [flags[i + 1] for i, f in enumerate(flags[:-1]) if f in ("--package", "-p")]
+    packages += [f.split("=", 1)[1] for f in flags if f.split("=", 1)[0] in ("--package", "-p") and "=" in f]
+    _check_hydra_section(stage, values, names, packages)
     if multirun:
         raise ConfigError(
             f"--cfg prints one composed config and -m runs a sweep; drop -m to print the config "
             f"(`guidepipe {stage} --cfg job key=value` for one value of the sweep)."
+        )
+
+
+def _check_hydra_section(stage: str, values: list[str], names: list[str], packages: list[str]) -> None:
+    """What of Hydra's own section cannot be printed: ``--cfg hydra`` shows it without the paths.*
+    keys its run and sweep dirs are made of, and a sweep's job number exists only in a sweep; Hydra
+    answered both with a traceback."""
+    leaves = [
+        p
+        for p in packages
+        if p.split(".")[:2] in (["hydra", "run"], ["hydra", "sweep"]) and p.count(".") >= 2
+    ]
+    if "hydra.sweep.subdir" in packages:
+        raise ConfigError(
+            "hydra.sweep.subdir is each sweep job's number, which exists only in a sweep (-m), and --cfg "
+            f"runs none: `guidepipe {stage} --cfg all -p hydra.sweep` prints it as written."
+        )
+    if "hydra" in values and ("--resolve" in names or leaves):
+        raise ConfigError(
+            "--cfg hydra prints Hydra's section without the paths.* keys its run and sweep dirs are made "
+            f"of, so it cannot resolve them: `guidepipe {stage} --cfg all --resolve -p hydra` prints the "
+            f"section resolved, `guidepipe {stage} --cfg all -p hydra.run.dir` the run dir."
         )

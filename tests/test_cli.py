@@ -109,6 +109,20 @@ def test_bad_sweep_value_is_refused_before_the_sweep():
     assert result.returncode == 2 and "model.critic_width" in result.stderr
 
 
+def test_version_after_a_stage_prints_the_version():
+    result = guidepipe("train", "--version")
+    assert result.returncode == 0 and result.stdout.startswith("guidepipe ")
+
+
+def test_compose_refuses_a_stage_that_does_not_exist():
+    """It returned the config of stage 'trian', whose checks of the real stage never ran."""
+    from guidepipe.cli import compose
+    from guidepipe.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="unknown stage 'trian'"):
+        compose("trian", [])
+
+
 def test_no_stage_prints_the_usage_and_exits_2():
     result = guidepipe()
     assert result.returncode == 2 and "usage: guidepipe STAGE" in result.stdout
@@ -133,6 +147,13 @@ def test_hydras_cfg_flag_prints_the_composed_config_and_runs_nothing(flags, tmp_
         (["--resolve"], "--resolve only work with --cfg"),
         (["--cfg", "jobs"], "--cfg takes job, hydra or all"),
         (["-m", "--cfg", "job", "collect.games=1,2"], "drop -m"),  # a traceback from Hydra before
+        # Hydra's traceback: --cfg hydra holds no paths.* for the run dir to be made of
+        (["--cfg", "hydra", "--resolve"], "--cfg all --resolve -p hydra"),
+        (["--cfg", "hydra", "-p", "hydra.run.dir"], "--cfg all -p hydra.run.dir"),
+        (["--cfg", "all", "-p", "hydra.sweep.subdir"], "exists only in a sweep"),
+        # explained as a value to quote, and the quoting it advised failed the same way
+        (["--info"], "unknown option --info"),
+        (["-cd", "conf2"], "unknown option -cd"),
     ],
 )
 def test_hydras_printing_flags_out_of_their_combinations_exit_2(flags, words, tmp_path):
