@@ -35,6 +35,7 @@ def _write_floors(results: dict) -> None:
     tmp.replace(FLOORS)  # a reader never sees half a file
 
 
+@pytest.mark.slow  # the reduced pipeline: about 5 minutes (make test runs it, make test-fast does not)
 def test_success_rates_stay_above_their_floors(results):
     if os.environ.get("GUIDEPIPE_UPDATE_FLOORS"):
         _write_floors(results)
