@@ -12,11 +12,11 @@ from guidepipe.evaluation.stats import is_policy_loop, is_stall, paired_differen
 
 
 def loop_flags(rollout: Rollout) -> np.ndarray:
-    """Timed-out games whose last steps cycle through 2-3 states."""
+    """Timed-out games whose robot cycles through 2-3 spots over its last steps."""
     flags = np.zeros(rollout.success.size, dtype=bool)
     for i in np.flatnonzero(rollout.timeout):
         end = int(rollout.steps[i]) + 1
-        flags[i] = is_policy_loop(rollout.robot[:end, i], rollout.human[:end, i])
+        flags[i] = is_policy_loop(rollout.robot[:end, i])
     return flags
 
 

@@ -53,26 +53,23 @@ def paired_difference_of_counts(
     return (delta, max(-1.0, lower), min(1.0, upper))
 
 
-def is_policy_loop(
-    robot: np.ndarray, human: np.ndarray, window: int = 40, max_states: int = 3, coverage: float = 0.8
-) -> bool:
-    """True if the last ``window`` steps keep revisiting 2-3 joint states (the paper's failure mode).
+def is_policy_loop(robot: np.ndarray, window: int = 40, max_states: int = 3, coverage: float = 0.8) -> bool:
+    """True if over the last ``window`` steps the robot keeps revisiting 2-3 spots (the paper's
+    failure mode: the agent's actions make 2 or 3 states repeat).
 
-    ``robot``/``human`` are (T,2) trajectories. The ``max_states`` most frequent (robot, human)
-    positions must cover ``coverage`` of the window, with at least two of them visited twice or
-    more, and the robot itself must move between two or more positions visited twice or more: the
-    agent's actions cycle. Standing still is a stall (``is_stall``), also when the human jitters
-    around a robot pinned against an obstacle, and a walk that makes progress visits new states, so
-    neither counts.
+    ``robot`` is its (T,2) trajectory. The ``max_states`` most visited robot positions must cover
+    ``coverage`` of the window, with at least two of them visited twice or more, and no one spot may
+    hold ``coverage`` of it alone (that is a stall, ``is_stall``). The robot's spots, not the joint
+    (robot, human) states: a human's single step on a slack leash split a robot's back-and-forth
+    against a wall into a dozen joint states, and the game counted as neither loop nor stall. A walk
+    that makes progress, however slowly, visits new spots.
     """
     if len(robot) < window:
         return False
-    joint = np.round(np.concatenate([robot[-window:], human[-window:]], axis=1), 1)
-    _, counts = np.unique(joint, axis=0, return_counts=True)
+    _, counts = np.unique(np.round(robot[-window:], 1), axis=0, return_counts=True)
     top = np.sort(counts)[::-1][:max_states]
-    _, robot_counts = np.unique(np.round(robot[-window:], 1), axis=0, return_counts=True)
-    robot_cycles = np.sum(robot_counts >= 2) >= 2
-    return bool(top.sum() >= coverage * window and np.sum(top >= 2) >= 2 and robot_cycles)
+    cycles = top.sum() >= coverage * window and np.sum(top >= 2) >= 2
+    return bool(cycles and top[0] < coverage * window)
 
 
 def is_stall(robot: np.ndarray, window: int = 40, coverage: float = 0.8) -> bool:

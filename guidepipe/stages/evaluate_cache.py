@@ -20,8 +20,9 @@ from guidepipe.files import atomic_copy, sha256
 from guidepipe.stages.variants import split_name
 
 # 6: one header whoever played, results.json names its GIFs; 7: checksums.json, pull-away collisions;
-# 8: results.json holds figures as results.csv does (not rounded to 10 digits)
-RESULTS_VERSION = 8
+# 8: results.json holds figures as results.csv does (not rounded to 10 digits); 9: a loop is the robot's
+# own 2-3 spots, not joint (robot, human) states
+RESULTS_VERSION = 9
 CHECKSUMS = "checksums.json"  # sha256 of every other file of an entry, written last
 SCRIPTED = ("baseline", "oracle")  # the agents that play without a checkpoint
 

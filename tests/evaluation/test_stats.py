@@ -73,29 +73,39 @@ def _walk(points, repeat):
 
 
 def test_loop_detection_on_hand_made_trajectories():
-    human = np.zeros((60, 2))
     two_cycle = _walk([(10, 10), (12, 10)], 60)
     three_cycle = _walk([(10, 10), (12, 10), (12, 12)], 60)
     progressing = np.stack([np.arange(60) * 2.0, np.zeros(60)], axis=1)
     slow = np.repeat(progressing[::4], 4, axis=0)  # pauses, but keeps making progress
     standing = np.full((60, 2), 7.0)
-    assert is_policy_loop(two_cycle, human)
-    assert is_policy_loop(three_cycle, human)
-    assert not is_policy_loop(progressing, human)
-    assert not is_policy_loop(slow, human)
-    assert not is_policy_loop(standing, human)
-    assert not is_policy_loop(two_cycle[:10], human[:10])  # too short to judge
+    assert is_policy_loop(two_cycle)
+    assert is_policy_loop(three_cycle)
+    assert not is_policy_loop(progressing)
+    assert not is_policy_loop(slow)
+    assert not is_policy_loop(standing)
+    assert not is_policy_loop(two_cycle[:10])  # too short to judge
 
 
-def test_a_robot_pinned_while_the_human_jitters_is_a_stall_not_a_loop():
-    """The baseline pushing into an obstacle while the human's random steps move it back and forth
-    cycles through 2-3 joint states, but no action of the agent makes the cycle."""
+def test_a_robot_going_back_and_forth_at_a_wall_is_a_loop_whatever_the_human_does():
+    """The robot dithered between three spots against a wall for 35 of 40 steps while the human, on a
+    slack leash, took one step: the joint (robot, human) states were a dozen, and the timeout counted
+    as neither a loop nor a stall."""
+    robot = _walk([(161.4, 299.5), (164.4, 299.5), (167.4, 299.5)], 60)
+    robot[-40:-35] = [(150.0 + 3 * i, 290.0) for i in range(5)]  # a few other spots in the window
+    assert is_policy_loop(robot) and not is_stall(robot)
+
+
+def test_a_robot_pinned_on_one_spot_is_a_stall_not_a_loop():
+    """The baseline pushing into an obstacle while the human's random steps move about: no action of
+    the agent makes a cycle."""
     pinned = np.full((60, 2), 50.0)
-    jitter = _walk([(80, 50), (82, 50), (80, 52)], 60)
-    assert not is_policy_loop(pinned, jitter)
+    assert not is_policy_loop(pinned)
     assert is_stall(pinned)
+    nudged = pinned.copy()
+    nudged[-6:-3] = (52.0, 50.0)  # pushed off its spot for three steps, then back: still stuck there
+    assert not is_policy_loop(nudged) and is_stall(nudged)
     two_cycle = _walk([(10, 10), (12, 10)], 60)
-    assert is_policy_loop(two_cycle, np.zeros((60, 2))) and not is_stall(two_cycle)
+    assert is_policy_loop(two_cycle) and not is_stall(two_cycle)
     slow = np.repeat(np.stack([np.arange(15) * 2.0, np.zeros(15)], axis=1), 4, axis=0)
     assert not is_stall(slow)  # pauses of 4 steps, then on
     assert not is_stall(pinned[:10])  # too short to judge
