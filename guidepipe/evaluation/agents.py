@@ -122,13 +122,21 @@ def _learned_agent(cfg: DictConfig, params: EnvParams, base: str, planned: bool)
 def _note_missing(cfg: DictConfig, name: str, base: str, seeds: list[int | None]) -> None:
     """One note for a learned agent without a checkpoint (for some of evaluate.train_seeds)."""
     if seeds == [None]:
-        others = same_data_checkpoints(cfg, base)
+        found = same_data_checkpoints(cfg, base)
+        others = [entry for entry in found if not entry.endswith("()")]
+        older = [entry.removesuffix(" ()") for entry in found if entry.endswith("()")]
         elsewhere = (
             f" Trained on this data with other settings: {'; '.join(others)}; add those overrides "
             f"to this command to evaluate it, or name it with +agent.checkpoints.{base}=PATH."
             if others
             else ""
         )
+        if older:  # its address differs by the features' or the simulator's version alone
+            elsewhere += (
+                f" Trained with these settings by an earlier guidepipe version (older features or "
+                f"simulator), so not reused: {'; '.join(older)}; name it with +agent.checkpoints.{base}=PATH "
+                "to play it anyway."
+            )
         path = checkpoint_for(cfg, base)
         if (
             path is not None and (path.parent / "last.pt").is_file()
@@ -162,7 +170,8 @@ def _data_address(config: dict, names: tuple[str, ...]) -> dict:
 
 def same_data_checkpoints(cfg: DictConfig, name: str, limit: int = 3) -> list[str]:
     """Checkpoints of agent ``name`` trained on this config's data (same collect, env, human, repr and
-    preprocess sections) with other model or train settings, each as ``path (key: ours -> theirs)``.
+    preprocess sections) with other model or train settings, each as ``path (key: ours -> theirs)``;
+    ``path ()`` when no setting differs (an earlier version's features or simulator: another address).
 
     What a user most often forgot is to repeat a train override (train.epochs=...) for evaluate.
     """

@@ -133,3 +133,30 @@ def test_a_model_of_recordings_trained_with_other_settings_is_named_too(tmp_path
     train.run(trained, NullTracker())
     (found,) = same_data_checkpoints(compose("evaluate", [*common, "agent.agents=[bc]"]), "bc")
     assert found.startswith(str(best)) and "train.epochs: 15 -> 1" in found
+
+
+def test_a_model_of_the_same_settings_under_another_address_is_named_as_an_earlier_versions(tmp_path, capsys):
+    """Its note read "Trained on this data with other settings: PATH (); add those overrides": there
+    were none to add (its features or simulator were of an earlier version)."""
+    from algos.algos_data import write_processed_like
+
+    from guidepipe.config import env_params
+    from guidepipe.evaluation.agents import build_agents
+    from guidepipe.stages import train
+    from guidepipe.tracking import NullTracker
+
+    common = [f"paths.root={tmp_path}", "repr=world", "train.batch_size=64", "train.progress=false"]
+    trained = compose("train", [*common, "model=bc", "model.hidden=[16]", "train.epochs=1"])
+    write_processed_like(trained)
+    train.run(trained, NullTracker())
+    folder = train.checkpoint_dir(trained)
+    moved = folder.with_name(f"{folder.name.rsplit('-', 1)[0]}-0123456789ab")  # the address of older code
+    folder.rename(moved)
+    cfg = compose("evaluate", [*common, "model.hidden=[16]", "train.epochs=1", "agent.agents=[baseline,bc]"])
+    assert list(build_agents(cfg, env_params(cfg.env, cfg.human))) == ["baseline"]
+    out = capsys.readouterr().out
+    assert "()" not in out and "add those overrides" not in out
+    assert (
+        f"by an earlier guidepipe version (older features or simulator), so not reused: {moved / 'best.pt'}"
+        in out
+    )
