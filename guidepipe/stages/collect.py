@@ -11,7 +11,9 @@ with the simulator's version; for imports also of the input files). If ``data/ra
 with the same hash the stage does nothing; scripted data of the same settings played by an older
 simulator is collected again with a note; any other difference stops with an error listing it,
 rather than overwrite data that other processed datasets were built from or silently reuse stale
-data. Pick another ``collect.name`` or delete the folder. The check is made again when the data is
+data. A dataset of the same hash from another source (a tool's live games written with this config's
+hash, as docs/reference.md describes) is refused too: the hash does not say who wrote the frames.
+Pick another ``collect.name`` or delete the folder. The check is made again when the data is
 written, for a dataset another run (a job of the same parallel sweep) wrote there meanwhile.
 """
 
@@ -203,6 +205,8 @@ def existing(cfg: DictConfig, target, fp: dict) -> dict | None:
     manifest = read_manifest(target)
     made = manifest.get("config", {})
     same = same_games(manifest, fp["config"]) and manifest.get("input_hash") == fp.get("input_hash")
+    if manifest.get("source") != cfg.collect.source and (same or older_simulator(made, fp["config"])):
+        raise _other_source(cfg, target, manifest.get("source"))
     if same and _files_as_written(target, manifest):
         return manifest
     if same:  # games this config makes again; what was there is kept, as another tool may have written it
@@ -229,6 +233,23 @@ def existing(cfg: DictConfig, target, fp: dict) -> dict | None:
         f"overwritten: run with collect.name={cfg.collect.name}-{_suffix(fp)} to keep both, or delete "
         f"{target} to replace it."
     )
+
+
+def _other_source(cfg: DictConfig, target: Path, source) -> GuidepipeError:
+    """The refusal of a dataset of this config's hash that another source made: a tool writing live
+    games with this config's hash (docs/reference.md's recipe) makes the hash say nothing of the source."""
+    held = f"{source!r} data" if source else "data whose manifest names no source"
+    return GuidepipeError(
+        f"{target} holds {held}, not games of collect.source={cfg.collect.source}, though its manifest has this "
+        "config's hash (another tool wrote it under this config, as docs/reference.md's \"Data files\" describes). "
+        f"It is neither reused nor overwritten; preprocess and train read it as it is. To {_verb(cfg)} under this "
+        f"config, run with another name (collect.name={cfg.collect.name}-{cfg.collect.source}) and pass it to "
+        f"preprocess, or delete {target} to replace it."
+    )
+
+
+def _verb(cfg: DictConfig) -> str:
+    return "import the recordings" if cfg.collect.source == "import" else "collect scripted games"
 
 
 def _keep_if_same(cfg: DictConfig, fp: dict, found: dict):

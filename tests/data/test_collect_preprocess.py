@@ -91,6 +91,31 @@ def test_rerun_reuses_and_a_changed_config_is_refused(compose_cfg, tmp_path):
         preprocess.run(compose_cfg(*SMALL, "collect_human.epsilon=0.3", stage="preprocess"), NullTracker())
 
 
+def test_collect_neither_reuses_nor_overwrites_live_data_of_the_documented_recipe(compose_cfg):
+    """docs/reference.md's recipe for another tool gives live games the scripted config's hash, and collect
+    compared only the hash: asked for scripted games under that name it said the live ones were "up to
+    date" and did nothing. preprocess still takes them, as documented."""
+    from guidepipe.data.raw import write_raw
+
+    played = read_raw(collect.run(compose_cfg(*SMALL), NullTracker())["path"])
+    live = (*SMALL, "collect.name=live-1")
+    cfg = compose_cfg(*live)
+    fp = collect.fingerprint(cfg)
+    manifest = {"source": "live", "name": "live-1", "config": fp["config"], "config_hash": fp["config_hash"]}
+    target = keys.raw_dir(cfg)
+    write_raw(target, played.frames.assign(skill=np.int8(-1)), played.maps, manifest)
+    written = _files(target)
+    refusal = r"live-1 holds 'live' data, not games of collect.source=scripted"
+    with pytest.raises(GuidepipeError, match=refusal) as err:
+        collect.run(cfg, NullTracker())
+    assert "collect.name=live-1-scripted" in str(err.value) and "or delete" in str(err.value)
+    assert _files(target) == written
+    assert sorted(p.name for p in target.parent.iterdir()) == ["live-1", "scripted"]  # nothing set aside
+    pre = compose_cfg(*live, "repr=world", stage="preprocess")
+    preprocess.run(pre, NullTracker())
+    assert load_processed(pre).meta["source"]["name"] == "live-1"
+
+
 def test_another_discount_or_env_step_limit_uses_the_same_games(compose_cfg, tmp_path):
     """collect_env.gamma (preprocess discounts the returns) and collect_env.max_steps (scripted games end at
     collect.max_steps) were part of the games' identity: preprocess with another gamma was refused with
