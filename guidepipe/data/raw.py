@@ -64,6 +64,28 @@ def counts(frames: pd.DataFrame) -> dict[str, int]:
     }
 
 
+def recorded_env(manifest: dict) -> dict:
+    """The manifest's collect_env section (the rules the data's hash says it was made by); {} if absent."""
+    config = manifest.get("config")
+    env = config.get("collect_env") if isinstance(config, dict) else None
+    return env if isinstance(env, dict) else {}
+
+
+def env_rewards(env: dict) -> dict | None:
+    """The reward weights of a collect_env section, None when it does not name all four."""
+    rewards = env.get("rewards")
+    names = ("goal", "human_collision", "robot_collision", "step")
+    if not isinstance(rewards, dict) or not all(isinstance(rewards.get(k), (int, float)) for k in names):
+        return None
+    return rewards
+
+
+def env_size(env: dict) -> tuple[float, float] | None:
+    """The map's (width, height) of a collect_env section, None when it does not name them."""
+    size = env.get("width"), env.get("height")
+    return size if all(isinstance(v, (int, float)) for v in size) else None
+
+
 def write_raw(
     directory: str | Path,
     frames: pd.DataFrame,
@@ -77,8 +99,9 @@ def write_raw(
     directory = Path(directory)
     frames = schema.conform(frames, schema.FRAME_COLUMNS, "frames")
     maps = schema.conform(maps, schema.map_columns(schema.n_obstacle_slots(maps)), "maps")
-    schema.check_frames(frames, "frames (before writing)")
-    schema.check_maps(maps, frames, "maps (before writing)")
+    env = recorded_env(manifest)
+    schema.check_frames(frames, "frames (before writing)", env_rewards(env))
+    schema.check_maps(maps, frames, "maps (before writing)", env_size(env))
     with atomic_dir(directory, keep_existing) as tmp:
         frames.to_parquet(tmp / "frames.parquet", index=False)
         maps.to_parquet(tmp / "maps.parquet", index=False)
@@ -141,8 +164,9 @@ def read_raw(directory: str | Path, missing_hint: str = "") -> RawDataset:
     manifest = read_manifest(directory)
     frames = read_parquet(directory / "frames.parquet")
     maps = read_parquet(directory / "maps.parquet")
-    schema.check_frames(frames, str(directory / "frames.parquet"))
-    schema.check_maps(maps, frames, str(directory / "maps.parquet"))
+    env = recorded_env(manifest)
+    schema.check_frames(frames, str(directory / "frames.parquet"), env_rewards(env))
+    schema.check_maps(maps, frames, str(directory / "maps.parquet"), env_size(env))
     if "content_hash" not in manifest:
         raise GuidepipeError(
             f"{directory}/manifest.json has no content_hash (the sha256 of the parquet files, which says they "

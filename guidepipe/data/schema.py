@@ -148,7 +148,10 @@ def check_range(df: pd.DataFrame, col: str, lo: int, hi: int, path: str) -> None
         )
 
 
-def check_frames(frames: pd.DataFrame, path: str) -> None:
+def check_frames(frames: pd.DataFrame, path: str, rewards: dict | None = None) -> None:
+    """The columns, and the rules a game's frames follow: steps 0, 1, 2, ... per episode, its end (and
+    only its end) flagged, an end by goal or human collision terminal, and with ``rewards`` (the weights
+    of the manifest's collect_env) each frame's reward their weighted sum of the frame's events."""
     check_frame(frames, FRAME_COLUMNS, path)
     # another writer's int64 ids above int32 would wrap onto another game's when stored
     check_range(frames, "episode", 0, EPISODE_MAX, path)
@@ -164,27 +167,129 @@ def check_frames(frames: pd.DataFrame, path: str) -> None:
             f"(row {row}; {int(twice.sum())} row(s) in all): two games were written under one episode id. "
             f"{REMAKE}"
         )
+    _check_steps(frames, path)
     _check_ends(frames, path)
+    _check_outcomes(frames, path)
+    if rewards is not None:
+        _check_rewards(frames, rewards, path)
+
+
+def _first_row(frames: pd.DataFrame, bad: np.ndarray) -> tuple[int, int, int]:
+    """(row, episode, t) of the first row of ``bad``, a mask or row numbers."""
+    row = int(np.flatnonzero(bad)[0]) if bad.dtype == bool else int(bad[0])
+    return row, int(frames["episode"].iat[row]), int(frames["t"].iat[row])
+
+
+def _check_steps(frames: pd.DataFrame, path: str) -> None:
+    """Each episode's steps are 0..n-1 (no step twice: checked before): a game cut at its start or with
+    frames missing would pair states with moves that do not lead from one to the next."""
+    t, episodes = frames["t"].to_numpy(), frames["episode"].to_numpy()
+    steps = frames.groupby("episode")["t"]
+    first, last, n = (steps.transform(f).to_numpy() for f in ("min", "max", "size"))
+    late = first != 0
+    if late.any():
+        row, episode, _ = _first_row(frames, late & (t == first))
+        raise GuidepipeError(
+            f"{path}: episode {episode} starts at t={int(first[row])} (row {row}), not t=0: its first frames are "
+            f"missing. {REMAKE}"
+        )
+    gap = last != n - 1
+    if gap.any():
+        episode = int(episodes[np.flatnonzero(gap)[0]])
+        rows = np.flatnonzero(episodes == episode)
+        held = set(t[rows].tolist())
+        missing = next(s for s in range(rows.size) if s not in held)
+        later = rows[t[rows] > missing]
+        after = int(later[np.argmin(t[later])])
+        raise GuidepipeError(
+            f"{path}: episode {episode} has no step t={missing} (row {after} holds t={int(t[after])}; its "
+            f"{rows.size} rows run from t=0 to t={int(t[rows].max())}): frames are missing mid-game. {REMAKE}"
+        )
+
+
+def _check_outcomes(frames: pd.DataFrame, path: str) -> None:
+    """A game ends terminal exactly when the human reached the goal or collided (not both), and a
+    terminal frame is not a timeout too: the rules of guidepipe.env.core, which the returns and the
+    counts of successes and collisions read."""
+    terminal, truncated = frames["terminal"].to_numpy(), frames["truncated"].to_numpy()
+    success, collision = frames["success"].to_numpy(), frames["human_collision"].to_numpy()
+    problems = (
+        (terminal & ~success & ~collision, "is terminal but neither a success nor a human collision"),
+        (~terminal & (success | collision), "has success or human_collision but is not terminal"),
+        (success & collision, "is both a success and a human collision"),
+        (terminal & truncated, "is both terminal and truncated"),
+    )
+    for bad, what in problems:
+        if bad.any():
+            row, episode, t = _first_row(frames, bad)
+            raise GuidepipeError(
+                f"{path}: episode {episode} at t={t} (row {row}; {int(bad.sum())} row(s) in all) {what}; a game "
+                "ends terminal at the goal (success) or in a human collision, truncated at a timeout. "
+                f"{REMAKE}"
+            )
+
+
+REWARD_TOLERANCE = 1e-5  # the column is float32: rounding of the sum is below 1e-7
+
+
+def _check_rewards(frames: pd.DataFrame, rewards: dict, path: str) -> None:
+    """Each frame's reward is the weighted sum the env gives (guidepipe.env.core): the returns and the
+    critic learn from the column, while the data's hash says it follows these weights."""
+    w = {k: float(rewards[k]) for k in ("goal", "human_collision", "robot_collision", "step")}
+    expected = (
+        w["step"]
+        + w["goal"] * frames["success"].to_numpy()
+        + w["human_collision"] * frames["human_collision"].to_numpy()
+        + w["robot_collision"] * frames["robot_bumped"].to_numpy()
+    )
+    reward = frames["reward"].to_numpy(np.float64)
+    bad = np.flatnonzero(np.abs(reward - expected) > REWARD_TOLERANCE)
+    if bad.size:
+        row, episode, t = _first_row(frames, bad)
+        weights = ", ".join(f"{k} {v:g}" for k, v in w.items())
+        raise GuidepipeError(
+            f"{path}: episode {episode} at t={t} (row {row}; {bad.size} row(s) in all) has reward {reward[row]:g}, "
+            f"not {expected[row]:g}, the sum of its events' weights in the manifest's collect_env.rewards "
+            f"({weights}; step on every frame, goal on a success, human_collision on a collision, "
+            "robot_collision on a bump). Write the rewards by those weights, or record the weights the rewards "
+            f"were made by in collect_env.rewards. {REMAKE}"
+        )
 
 
 def _check_ends(frames: pd.DataFrame, path: str) -> None:
     """A game ends on its last frame: a terminal or truncated frame before it would be a game that
-    went on after its end (its transitions would bootstrap across the end)."""
+    went on after its end (its transitions would bootstrap across the end), and a last frame with
+    neither a game cut off before its end, whose returns would read as complete."""
+    t = frames["t"].to_numpy()
     last_t = frames.groupby("episode")["t"].transform("max").to_numpy()
     for flag in ("terminal", "truncated"):
-        early = np.flatnonzero(frames[flag].to_numpy() & (frames["t"].to_numpy() != last_t))
+        early = np.flatnonzero(frames[flag].to_numpy() & (t != last_t))
         if early.size:
             row = int(early[0])
             raise GuidepipeError(
-                f"{path}: episode {int(frames['episode'].iat[row])} is {flag} at t={int(frames['t'].iat[row])} "
+                f"{path}: episode {int(frames['episode'].iat[row])} is {flag} at t={int(t[row])} "
                 f"(row {row}) but goes on to t={int(last_t[row])}; a game's end is its last frame. {REMAKE}"
             )
+    open_end = (t == last_t) & ~frames["terminal"].to_numpy() & ~frames["truncated"].to_numpy()
+    if open_end.any():
+        row, episode, _ = _first_row(frames, open_end)
+        raise GuidepipeError(
+            f"{path}: episode {episode} ends at t={int(t[row])} (row {row}) with neither terminal nor truncated "
+            f"set ({int(open_end.sum())} episode(s) in all): a game cut off before its end. Set terminal on a game "
+            f"that reached the goal or collided, truncated on one stopped by a timeout. {REMAKE}"
+        )
 
 
-def check_maps(maps: pd.DataFrame, frames: pd.DataFrame, path: str) -> None:
+def check_maps(
+    maps: pd.DataFrame, frames: pd.DataFrame, path: str, size: tuple[float, float] | None = None
+) -> None:
+    """The columns, obstacles of positive size, one map per episode of ``frames``, and with ``size``
+    (the manifest's collect_env width and height) every goal centre on the map."""
     k = n_obstacle_slots(maps)
     check_frame(maps, map_columns(k), path)
     check_range(maps, "n_obstacles", 0, k, path)
+    if size is not None:
+        _check_goals(maps, size, path)
     sizes = (
         maps[[c for c in obstacle_columns(k) if c.endswith(("_w", "_h"))]].to_numpy().reshape(len(maps), k, 2)
     )
@@ -206,4 +311,18 @@ def check_maps(maps: pd.DataFrame, frames: pd.DataFrame, path: str) -> None:
     if missing.size:
         raise GuidepipeError(
             f"{path} has no map for episode(s) {missing[:5].tolist()} that frames.parquet uses."
+        )
+
+
+def _check_goals(maps: pd.DataFrame, size: tuple[float, float], path: str) -> None:
+    """A goal off the map is one no game can reach (as the importer refuses it in a map file)."""
+    width, height = size
+    x, y = maps["goal_x"].to_numpy(), maps["goal_y"].to_numpy()
+    off = np.flatnonzero((x < 0) | (x > width) | (y < 0) | (y > height))
+    if off.size:
+        i = int(off[0])
+        raise GuidepipeError(
+            f"{path}: the goal centre ({x[i]:g}, {y[i]:g}) of episode {int(maps['episode'].iat[i])} (row {i}) is off "
+            f"the {width:g} x {height:g} map of the manifest's collect_env ({off.size} map(s) in all). Write the goal's "
+            f"centre, not a corner, or set collect_env.width/height to the map the games were played on. {REMAKE}"
         )

@@ -143,3 +143,72 @@ def test_values_no_game_can_hold_are_refused(written, make_maps, change, named):
     with pytest.raises(GuidepipeError, match=re.escape(named)) as caught:
         read_raw(target)
     assert "another tool wrote it" in str(caught.value)
+
+
+RULES = {
+    "width": 400.0,
+    "height": 300.0,
+    "rewards": {"goal": 1.0, "human_collision": -1.0, "robot_collision": -0.1, "step": -0.01},
+}
+
+
+@pytest.mark.parametrize(
+    ("change", "named"),
+    [
+        (lambda f, m: (f.assign(terminal=False), m),
+         "episode 0 ends at t=2 (row 2) with neither terminal nor truncated set (2 episode(s) in all)"),
+        (lambda f, m: (f.assign(success=False), m),
+         "episode 0 at t=2 (row 2; 2 row(s) in all) is terminal but neither a success nor a human collision"),
+        (lambda f, m: (f.assign(t=f.t + 1), m), "episode 0 starts at t=1 (row 0), not t=0"),
+        (lambda f, m: (f.assign(t=f.t.where(f.index != 2, 3)), m),
+         "episode 0 has no step t=2 (row 2 holds t=3; its 3 rows run from t=0 to t=3)"),
+        (lambda f, m: (f, m.assign(goal_x=m.goal_x.where(m.episode == 0, 450.0))),
+         "the goal centre (450, 200) of episode 1 (row 1) is off the 400 x 300 map"),
+        (lambda f, m: (f.assign(reward=np.float32(0.5)), m),
+         "episode 0 at t=0 (row 0; 5 row(s) in all) has reward 0.5, not -0.01"),
+    ],
+)  # fmt: skip
+def test_games_that_break_the_documented_rules_are_refused_by_writer_and_reader(
+    tmp_path, make_frames, make_maps, change, named
+):
+    """write_raw (the writer docs/reference.md gives other tools) took these and preprocess built features
+    from them: a game cut off before its end, a terminal frame with no outcome, steps not 0, 1, 2, ..., a
+    goal off the map, rewards not the manifest's weighted sum."""
+    frames = make_frames([[(S, S), (1, S), (0, 2)], [(2, S), (S, S)]])
+    manifest = {"source": "live", "config": {"collect_env": RULES}, "config_hash": "x"}
+    target = tmp_path / "raw" / "ds"
+    write_raw(target, frames, make_maps(2), manifest)
+    broken_frames, broken_maps = change(frames, make_maps(2))
+    with pytest.raises(GuidepipeError, match=re.escape(named)):
+        write_raw(tmp_path / "raw" / "new", broken_frames, broken_maps, manifest)
+    assert not (tmp_path / "raw" / "new").exists()
+    broken_frames.to_parquet(target / "frames.parquet", index=False)
+    broken_maps.to_parquet(target / "maps.parquet", index=False)
+    with pytest.raises(GuidepipeError, match=re.escape(named)) as caught:
+        read_raw(target)
+    assert "frames.parquet" in str(caught.value) or "maps.parquet" in str(caught.value)
+
+
+def test_outcome_flags_follow_the_rules(make_frames):
+    """A success or collision flag off the end, both at once, or terminal and truncated together."""
+    frames = make_frames([[(S, S), (1, S), (0, 2)]])
+    for change, named in (
+        (
+            frames.assign(success=frames.t >= 1),
+            "at t=1 (row 1; 1 row(s) in all) has success or human_collision",
+        ),
+        (frames.assign(human_collision=frames.terminal), "is both a success and a human collision"),
+        (frames.assign(truncated=frames.terminal), "is both terminal and truncated"),
+    ):
+        with pytest.raises(GuidepipeError, match=re.escape(named)):
+            schema.check_frames(change, "frames.parquet")
+
+
+def test_without_map_size_or_weights_in_the_manifest_goals_and_rewards_are_not_checked(
+    tmp_path, make_frames, make_maps
+):
+    """The map's size and the reward weights come from the manifest's collect_env; a manifest without
+    them (an older tool's) is read as before."""
+    frames = make_frames([[(S, S), (1, S)]]).assign(reward=np.float32(0.5))
+    write_raw(tmp_path / "ds", frames, make_maps(1).assign(goal_x=900.0), {"source": "test", "config": {}})
+    assert read_raw(tmp_path / "ds").maps.goal_x.iat[0] == 900.0
