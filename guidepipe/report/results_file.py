@@ -42,6 +42,22 @@ def find_results(cfg: DictConfig) -> tuple[Path, dict]:
     return path, read_results(path)
 
 
+def evaluation_root(cfg: DictConfig, results: dict, path: Path) -> Path:
+    """The paths.root the evaluation at ``path`` ran in, which its relative checkpoint paths start
+    from: the ``root`` its results record, while that folder is there; else the folder whose
+    paths.outputs holds the results file (run dirs lie under ``<root>/outputs/``), else this run's."""
+    recorded = results.get("root")
+    if isinstance(recorded, str) and Path(recorded).is_dir():
+        return Path(recorded)
+    outputs = Path(cfg.paths.outputs)
+    where = path.resolve()
+    if not outputs.is_absolute():
+        for folder in where.parents:
+            if folder / outputs in where.parents:
+                return folder
+    return Path(cfg.paths.root)
+
+
 def _latest(latest: Path) -> Path:
     if not latest.exists():
         raise GuidepipeError(

@@ -80,7 +80,7 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
         if cached is not None:
             try:
                 copy_results(cache, out)
-                _name_sources(out / "results.json", _learned_sources(agents))
+                _name_sources(out / "results.json", _learned_sources(agents), evaluation_root(cfg))
             except BaseException:  # interrupted: no results.csv without its results.json
                 _remove_outputs(out)
                 raise
@@ -369,12 +369,20 @@ def played_settings(cfg: DictConfig) -> dict:
     return {"env_settings": env, "human_settings": human}
 
 
-def _name_sources(path: Path, sources: dict) -> None:
-    """Reused results name the checkpoints this run was given: the same bytes may lie elsewhere
-    (``+agent.checkpoints.bc=`` a copy) and come from another run's data folder."""
+def _name_sources(path: Path, sources: dict, root: str) -> None:
+    """Reused results name the checkpoints this run was given and its root: the same bytes may lie
+    elsewhere (``+agent.checkpoints.bc=`` a copy) and come from another run's data folder, and
+    results stored before the root was recorded gain it without being played again."""
     results = json.loads(path.read_text())
-    if results.get("learned_agents") != sources:
-        atomic_write_text(path, json.dumps(results | {"learned_agents": sources}, indent=2))
+    named = {"learned_agents": sources, "root": root}
+    if any(results.get(key) != value for key, value in named.items()):
+        atomic_write_text(path, json.dumps(results | named, indent=2))
+
+
+def evaluation_root(cfg: DictConfig) -> str:
+    """paths.root as an absolute path: the folder the checkpoint paths in results.json start from
+    when relative, so a report made from another folder finds them."""
+    return str(Path(cfg.paths.root).resolve())
 
 
 def _write_results(
@@ -382,7 +390,8 @@ def _write_results(
 ) -> None:
     """results.csv and results.json; with evaluate.train_seeds also seed_summary.csv (the mean over
     seeds per agent and suite), which results.json holds as ``seed_summary``. results.json names the
-    run's GIFs, so a reader can tell a GIF that is missing from one never made."""
+    run's GIFs, so a reader can tell a GIF that is missing from one never made, and its ``root``, which
+    the learned agents' checkpoint paths start from when relative."""
     atomic_write_text(out / "results.csv", table.to_csv(index=False))
     payload = {
         "env": cfg.env.name,
@@ -390,6 +399,7 @@ def _write_results(
         **played_settings(cfg),
         "games": int(cfg.evaluate.games),
         "seed": int(cfg.evaluate.seed),
+        "root": evaluation_root(cfg),
         "learned_agents": sources,
         "gifs": gifs,
         "rows": json_records(table),

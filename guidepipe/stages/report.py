@@ -1,7 +1,8 @@
 """report: the paper's Table 1 beside ours, training curves, success vs obstacles, GIFs.
 
-Inputs: the latest evaluate run (or ``report.results``), the training runs' last.pt files under
-outputs/checkpoints/, and outputs/experiments/representations.json when that experiment ran.
+Inputs: the latest evaluate run (or ``report.results``), the last.pt beside each checkpoint its agents
+played (found from the evaluation's root), and outputs/experiments/representations.json when that
+experiment ran.
 Writes outputs/report/report.md and report.html (the same content) and logs them to MLflow.
 """
 
@@ -18,23 +19,22 @@ from guidepipe.data.atomic import atomic_dir
 from guidepipe.data.keys import source_tags
 from guidepipe.report import tables
 from guidepipe.report.html import to_html
-from guidepipe.report.results_file import find_results
+from guidepipe.report.results_file import evaluation_root, find_results
 from guidepipe.representations import REGISTRY, options_read, settings_read
 from guidepipe.representations.base import OPTIONAL, Options
 
 
-def training_runs(cfg: DictConfig, learned: dict | None = None) -> dict[str, dict]:
-    """Training history of every checkpoint under outputs/checkpoints/, by directory name, and of
-    the evaluated agents' checkpoints that live elsewhere (a run dir, agent.checkpoints)."""
-    folder = Path(cfg.paths.root) / cfg.paths.outputs / "checkpoints"
-    files = sorted(folder.glob("*/last.pt")) if folder.exists() else []
-    for source in (learned or {}).values():
-        checkpoint = Path(source.get("checkpoint", ""))
-        last = checkpoint.parent / "last.pt"  # its history runs to the last epoch, best.pt's to the best
-        for candidate in (last, checkpoint):
-            if candidate.is_file() and candidate.parent.name == source.get("run"):
-                files.append(candidate)
-                break
+def training_runs(cfg: DictConfig, learned: dict | None = None, root: Path | None = None) -> dict[str, dict]:
+    """Training history, by run folder name, of the evaluated agents' checkpoints (``learned``,
+    results.json's ``learned_agents``: under outputs/checkpoints/, a run dir, agent.checkpoints), or
+    of every checkpoint under outputs/checkpoints/ for results older than that key. ``root``: the
+    evaluation's paths.root (this run's by default), which relative checkpoint paths start from."""
+    root = Path(cfg.paths.root) if root is None else root
+    folder = root / cfg.paths.outputs / "checkpoints"
+    if learned is None:
+        files = sorted(folder.glob("*/last.pt")) if folder.exists() else []
+    else:
+        files = _evaluated_histories(learned, root, folder)
     from guidepipe.algos.trainer import load_checkpoint
 
     runs = {}
@@ -50,6 +50,35 @@ def training_runs(cfg: DictConfig, learned: dict | None = None) -> dict[str, dic
             "seed": (ckpt.get("config") or {}).get("train", {}).get("seed"),  # None: not recorded
         }
     return runs
+
+
+def _evaluated_histories(learned: dict, root: Path, folder: Path) -> list[Path]:
+    """The files holding the training history of the checkpoints the evaluated agents played, with a
+    note naming the agents whose checkpoint is gone."""
+    played: dict[tuple, list[str]] = {}
+    for name, source in learned.items():  # bc and bc+plan play one checkpoint: one note names both
+        key = (source.get("checkpoint", ""), source.get("run"))
+        played.setdefault(key, []).append(name)
+    files = []
+    for (checkpoint, run), names in played.items():
+        agents = f"{' and '.join(names)}'s checkpoint"
+        found = _played_checkpoint(root / checkpoint, run, folder)
+        if found is None:
+            print(
+                f"note: {agents} {root / checkpoint} is missing (moved or deleted since this "
+                "evaluation); its training curve is left out."
+            )
+        else:
+            last = found.parent / "last.pt"  # its history runs to the last epoch, best.pt's to the best
+            files.append(last if last.is_file() else found)
+    return files
+
+
+def _played_checkpoint(path: Path, run: str | None, folder: Path) -> Path | None:
+    """The checkpoint an agent played: at its recorded path, or in its run's folder under
+    outputs/checkpoints/ (results made before that folder moved), whose last.pt stands for it."""
+    candidates = [path, folder / str(run) / path.name, folder / str(run) / "last.pt"]
+    return next((c for c in candidates if c.is_file() and c.parent.name == run), None)
 
 
 def repr_label(representation: dict) -> str:
@@ -141,7 +170,8 @@ def _write_report(cfg: DictConfig, tmp: Path, results: dict, results_path: Path,
     sections.append(("All agents and suites", "table", tables.full_table(rows)))
     plots.success_vs_obstacles(headline, tmp / "figures" / "success_vs_obstacles.png")
     sections.append(("Success against obstacle count", "image", "figures/success_vs_obstacles.png"))
-    sections += _training_sections(cfg, tmp, plots, results.get("learned_agents"))
+    root = evaluation_root(cfg, results, results_path)
+    sections += _training_sections(cfg, tmp, plots, results.get("learned_agents"), root)
     sections += _representation_sections(cfg)
     sections += _gif_sections(results, results_path, tmp)
     env = results["env"] + _changed_from_preset(results, "env", "env")
@@ -178,12 +208,15 @@ def _table1_section(rows: list[dict]) -> tuple:
     return (title, "text", f"{note}; `evaluate.suites=[0,1,3]` plays them.")
 
 
-def _training_sections(cfg: DictConfig, tmp: Path, plots, learned: dict | None = None) -> list:
+def _training_sections(
+    cfg: DictConfig, tmp: Path, plots, learned: dict | None = None, root: Path | None = None
+) -> list:
     """Figures 2 and 3 and the training table, from the checkpoints of the evaluated agents (every
-    checkpoint under outputs/checkpoints/ for results older than the ``learned_agents`` key)."""
+    checkpoint under outputs/checkpoints/ for results older than the ``learned_agents`` key), found
+    from ``root``, the evaluation's paths.root."""
     if learned == {}:  # baseline and oracle only: the checkpoints on disk were not what played
         return [("Training runs", "text", "No learned agent played in this evaluation.")]
-    runs = training_runs(cfg, learned)
+    runs = training_runs(cfg, learned, root)
     if learned:
         used = {source["run"]: source.get("dataset", "?") for source in learned.values()}
         runs = {n: r | {"dataset": used[n]} for n, r in runs.items() if n in used}

@@ -331,3 +331,18 @@ def test_results_json_holds_the_figures_results_csv_holds(compose_cfg, tmp_path)
                 assert value == line[key], key
             elif value is None:
                 assert isinstance(line[key], float) and math.isnan(line[key]), key
+
+
+def test_results_name_the_absolute_root_their_checkpoint_paths_start_from(compose_cfg, tmp_path, monkeypatch):
+    """With paths.root=. the checkpoint paths in results.json are relative to the folder evaluate ran
+    in, which a report made from another folder could not tell."""
+    monkeypatch.chdir(tmp_path)
+    plays = (
+        "paths.root=.",
+        "agent.agents=[baseline]",
+        "evaluate.suites=[0]",
+        "evaluate.games=2",
+        "evaluate.gifs=0",
+    )
+    evaluate.run(compose_cfg(*plays, stage="evaluate"), NullTracker(), out_dir=tmp_path / "run")
+    assert json.loads((tmp_path / "run" / "results.json").read_text())["root"] == str(tmp_path.resolve())

@@ -530,3 +530,73 @@ def test_the_games_per_point_say_which_agents_played_over_seeds():
         _games_per_point([baseline, seeded])
         == "n=20 games per point, x 2 training seeds for the learned agents"
     )
+
+
+def _save_training(folder, history, filter="none"):
+    """best.pt and last.pt of a training run in ``folder``, with ``history``."""
+    from guidepipe.algos.checkpoint import FORMAT, VERSION, atomic_save
+
+    model = {"name": "bc" if filter == "none" else "afbc", "filter": filter, "critic_width": 256,
+             "hidden": [8], "beta": 1.0, "w_max": 20.0}  # fmt: skip
+    ckpt = {"format": FORMAT, "version": VERSION, "model": model, "history": history,
+            "representation": {"name": "lidar"}}  # fmt: skip
+    atomic_save(ckpt, folder / "best.pt")
+    atomic_save(ckpt, folder / "last.pt")
+    return folder / "best.pt"
+
+
+HISTORY = [{"epoch": 1, "train_acc": 0.61, "val_acc": 0.6}, {"epoch": 2, "train_acc": 0.7, "val_acc": 0.66}]
+
+
+@pytest.mark.parametrize("recorded", [True, False])
+def test_a_report_made_from_another_folder_finds_the_evaluations_checkpoints(
+    compose_cfg, tmp_path, results_file, monkeypatch, capsys, recorded
+):
+    """An evaluation with paths.root=. records checkpoint paths from its folder: a report made from
+    another folder left out Figures 2 and 3 and the training table, without a note. Results record
+    their root; older ones are found from where their file lies (under <root>/outputs/)."""
+    lab = tmp_path / "lab"
+    _save_training(lab / "outputs" / "checkpoints" / "bc-lidar-aaa", HISTORY)
+    results = json.loads(results_file.read_text())
+    results["learned_agents"] = {
+        "bc": {
+            "checkpoint": "outputs/checkpoints/bc-lidar-aaa/best.pt",
+            "run": "bc-lidar-aaa",
+            "dataset": "d-1",
+        }
+    }
+    if recorded:  # a results file copied anywhere still names where it was made
+        path = tmp_path / "copied" / "results.json"
+        results["root"] = str(lab)
+    else:
+        path = lab / "outputs" / "runs" / "evaluate" / "2026-01-01_00-00-00-1" / "results.json"
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps(results))
+    (tmp_path / "elsewhere").mkdir()
+    monkeypatch.chdir(tmp_path / "elsewhere")
+    report.run(
+        compose_cfg(f"report.results={path}", stage="report"), NullTracker()
+    )  # paths.root: another root
+    md = (tmp_path / "outputs" / "report" / "report.md").read_text()
+    assert "| bc-lidar-aaa | d-1 | lidar | none | - | ? | 2 | 70.0 | 66.0 |" in md
+    assert "note:" not in capsys.readouterr().out
+
+
+def test_a_learned_agent_whose_checkpoint_is_gone_is_named(compose_cfg, tmp_path, results_file, capsys):
+    results = json.loads(results_file.read_text())
+    results["learned_agents"] = {
+        name: {
+            "checkpoint": "outputs/checkpoints/bc-lidar-aaa/best.pt",
+            "run": "bc-lidar-aaa",
+            "dataset": "d-1",
+        }
+        for name in ("bc", "bc+plan")
+    }
+    results_file.write_text(json.dumps(results | {"root": str(tmp_path)}))
+    report.run(compose_cfg(f"report.results={results_file}", stage="report"), NullTracker())
+    out = capsys.readouterr().out
+    assert (
+        f"note: bc and bc+plan's checkpoint {tmp_path}/outputs/checkpoints/bc-lidar-aaa/best.pt is missing"
+        in out
+    )
+    assert "its training curve is left out" in out
