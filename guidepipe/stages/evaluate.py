@@ -40,7 +40,14 @@ from guidepipe.evaluation.seeds import (
 )
 from guidepipe.files import TMP_PID, atomic_write_text, remove_dead_temporaries, run_dir, writer_tag
 from guidepipe.progress import plays_progress, step_progress
-from guidepipe.stages.evaluate_cache import SCRIPTED, cache_dir, cached_rows, copy_results, store
+from guidepipe.stages.evaluate_cache import (
+    SCRIPTED,
+    cache_dir,
+    cached_rows,
+    checkpoint_shas,
+    copy_results,
+    store,
+)
 from guidepipe.stages.evaluate_plays import load_play, play_dirs, store_play
 from guidepipe.stages.variants import PLAN_SUFFIX, split_name
 
@@ -56,10 +63,12 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
     agents = build_agents(cfg, params)
     _check_obstacle_slots(agents, [int(k) for k in cfg.evaluate.suites])
     out = out_dir or run_dir(cfg, "evaluate")
-    cache = cache_dir(cfg, agents)
+    shas = checkpoint_shas(cfg, agents)  # once: for the addresses and results.json
+    cache = cache_dir(cfg, agents, shas)
+    sources = _learned_sources(agents, shas)
     tags = {"stage": "evaluate", "env": cfg.env.name, "human": cfg.human.name}
     learned = [name for name in agents if name not in SCRIPTED]
-    tags |= source_tags(_learned_sources(agents).values())  # whose checkpoints played
+    tags |= source_tags(sources.values())  # whose checkpoints played
     config_data = dataset_tags(cfg)
     if tags.get("dataset") == config_data["dataset"]:  # the config's own data: its hash too
         tags |= config_data
@@ -80,7 +89,7 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
         if cached is not None:
             try:
                 copy_results(cache, out)
-                _name_sources(out / "results.json", _learned_sources(agents), evaluation_root(cfg))
+                _name_sources(out / "results.json", sources, evaluation_root(cfg))
             except BaseException:  # interrupted: no results.csv without its results.json
                 _remove_outputs(out)
                 raise
@@ -88,7 +97,7 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
                 f"evaluate: reusing {cache} (same agents, checkpoints, env and suites; evaluate.reuse=false replays)"
             )
         else:
-            _play_suites(cfg, params, agents, out)
+            _play_suites(cfg, params, agents, out, shas)
             store(out, cache)
         # the same rows whether played or reused
         results = json.loads((out / "results.json").read_text())
@@ -131,8 +140,9 @@ def _row_metrics(prefix: str, row: dict) -> dict:
     return {f"{prefix}.{key}": row[key] for key in keys if not is_missing(row.get(key))}
 
 
-def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]:
-    """Every agent on every suite (the same games, the same human noise); writes results and GIFs."""
+def _play_suites(cfg: DictConfig, params, agents: dict, out: Path, shas: dict[str, str]) -> list[dict]:
+    """Every agent on every suite (the same games, the same human noise); writes results and GIFs.
+    ``shas``: the learned agents' checkpoint hashes."""
     rows, examples, outcomes, games = [], {}, {}, []
     suites = []
     for k in cfg.evaluate.suites:
@@ -140,7 +150,7 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
             suites.append(make_suite(params, int(k), int(cfg.evaluate.games), int(cfg.evaluate.seed)))
         except NoSolvableMapError as err:
             raise no_map_error("env", "evaluate.suites", err) from err
-    played = _play_all(cfg, agents, suites, [int(k) for k in cfg.evaluate.suites])
+    played = _play_all(cfg, agents, suites, [int(k) for k in cfg.evaluate.suites], shas)
     for i, (k, suite) in enumerate(zip(cfg.evaluate.suites, suites, strict=True)):
         rollouts = {name: played[(name, i)][0] for name in agents}
         reference = rollouts.get("baseline")
@@ -178,7 +188,7 @@ def _play_suites(cfg: DictConfig, params, agents: dict, out: Path) -> list[dict]
     try:
         gifs = _write_gifs(out / "gifs", shown, int(cfg.evaluate.gifs))
         _write_games(out / "games.parquet", pd.concat(games, ignore_index=True))
-        sources = _learned_sources(agents)
+        sources = _learned_sources(agents, shas)
         _write_results(out, cfg, results_table(rows), sources, summary, [g.name for g in gifs])
     except BaseException:  # interrupted: no results.csv or games.parquet of a run without results.json
         _remove_outputs(out)
@@ -207,10 +217,12 @@ def results_table(rows: list[dict]) -> pd.DataFrame:
     return pd.DataFrame(rows).reindex(columns=[*RESULTS_COLUMNS, *extra])
 
 
-def _play_all(cfg: DictConfig, agents: dict, suites: list, obstacles: list[int]) -> dict:
+def _play_all(
+    cfg: DictConfig, agents: dict, suites: list, obstacles: list[int], shas: dict[str, str]
+) -> dict:
     """Every agent on every suite: the plays stored before taken as they are (evaluate.reuse), the
     others played in ``evaluate.workers`` processes (guidepipe/evaluation/parallel.py) and stored."""
-    folders = play_dirs(cfg, agents, obstacles)
+    folders = play_dirs(cfg, agents, obstacles, shas)
     played = {}
     if cfg.evaluate.reuse:
         played = {key: got for key, folder in folders.items() if (got := load_play(folder)) is not None}
@@ -336,9 +348,14 @@ def _vs(row: dict, other: str) -> str:
 
 # 2: collision causes (collision_random_step_rate, ...); 3: AFBC paired with BC; 4: games.parquet;
 # 5: a loop needs the robot itself to cycle (a robot pinned to an obstacle is a stall), stall_rate
-def _learned_sources(agents: dict) -> dict:
-    """Checkpoint and training dataset of every learned agent, so results say what was evaluated."""
-    return {name: agent.source for name, agent in agents.items() if getattr(agent, "source", None)}
+def _learned_sources(agents: dict, shas: dict[str, str]) -> dict:
+    """Checkpoint, its sha256 and training dataset of every learned agent, so results say what was
+    evaluated (and a report can tell a checkpoint retrained since from the one that played)."""
+    return {
+        name: agent.source | ({"sha256": shas[name]} if name in shas else {})
+        for name, agent in agents.items()
+        if getattr(agent, "source", None)
+    }
 
 
 def _check_obstacle_slots(agents: dict, suites: list[int]) -> None:
@@ -372,7 +389,7 @@ def played_settings(cfg: DictConfig) -> dict:
 def _name_sources(path: Path, sources: dict, root: str) -> None:
     """Reused results name the checkpoints this run was given and its root: the same bytes may lie
     elsewhere (``+agent.checkpoints.bc=`` a copy) and come from another run's data folder, and
-    results stored before the root was recorded gain it without being played again."""
+    results stored before the hashes and the root were recorded gain them without being played again."""
     results = json.loads(path.read_text())
     named = {"learned_agents": sources, "root": root}
     if any(results.get(key) != value for key, value in named.items()):

@@ -22,14 +22,15 @@ from guidepipe.stages.variants import split_name
 # 6: one header whoever played, results.json names its GIFs; 7: checksums.json, pull-away collisions;
 # 8: results.json holds figures as results.csv does (not rounded to 10 digits); 9: a loop is the robot's
 # own 2-3 spots, not joint (robot, human) states
+# (results.json's ``root`` and checkpoint ``sha256`` need none: reused results are given this run's)
 RESULTS_VERSION = 9
 CHECKSUMS = "checksums.json"  # sha256 of every other file of an entry, written last
 SCRIPTED = ("baseline", "oracle")  # the agents that play without a checkpoint
 
 
-def cache_dir(cfg: DictConfig, agents: dict) -> Path:
+def cache_dir(cfg: DictConfig, agents: dict, shas: dict[str, str]) -> Path:
     """Results are addressed by what they depend on: env, human, suites, agent settings and the
-    bytes of every learned agent's checkpoint (so a retrained agent is played again)."""
+    bytes of every learned agent's checkpoint (``shas``, so a retrained agent is played again)."""
     sections = played_on(cfg)
     # reuse and workers change how results are got, not what they are; resolved, so that
     # evaluate.seed=${seed} is addressed by the seed it names, not by its text
@@ -46,7 +47,7 @@ def cache_dir(cfg: DictConfig, agents: dict) -> Path:
     if sections["evaluate"].get("train_seeds"):
         # 2: interval floors as if the seeds' games were independent; 3: every column has its mean
         sections["seed_stats"] = 3
-    sections["checkpoints"] = {name: sha for name in agents if (sha := checkpoint_sha(cfg, name))}
+    sections["checkpoints"] = {name: shas[name] for name in agents if name in shas}
     return Path(cfg.paths.root) / cfg.paths.outputs / "evaluate" / "cache" / digest(sections)
 
 
@@ -71,12 +72,21 @@ def agent_settings(cfg: DictConfig, names) -> dict:
     return settings
 
 
-def checkpoint_sha(cfg: DictConfig, name: str) -> str | None:
-    """The sha256 of the checkpoint learned agent ``name`` plays (None for baseline, oracle)."""
+def checkpoint_shas(cfg: DictConfig, names) -> dict[str, str]:
+    """The sha256 of the checkpoint of every learned agent of ``names``, for the address of the
+    results, those of the plays and results.json's ``learned_agents``: each file hashed once (bc
+    and bc+plan play one)."""
+    paths = {name: path for name in names if (path := _checkpoint_path(cfg, name)) is not None}
+    hashed = {path: sha256(path) for path in set(paths.values())}
+    return {name: hashed[path] for name, path in paths.items()}
+
+
+def _checkpoint_path(cfg: DictConfig, name: str) -> Path | None:
+    """The checkpoint learned agent ``name`` plays, when it is there (None for baseline, oracle)."""
     base, seed = split_seed(name)
     seeded = cfg if seed is None else with_train_seed(cfg, seed)
     path = checkpoint_for(seeded, base) if name not in SCRIPTED else None
-    return sha256(path) if path is not None and path.exists() else None
+    return path if path is not None and path.exists() else None
 
 
 def cached_rows(cache: Path, say: Callable[[str], None] = print) -> list[dict] | None:

@@ -20,20 +20,22 @@ from guidepipe.data.keys import digest
 from guidepipe.env.params import SIMULATOR_VERSION
 from guidepipe.evaluation.rollout import Rollout
 from guidepipe.files import sha256
-from guidepipe.stages.evaluate_cache import SCRIPTED, agent_settings, checkpoint_sha, played_on
+from guidepipe.stages.evaluate_cache import SCRIPTED, agent_settings, played_on
 
 PLAYS_VERSION = 1
 FILES = ("rollout.npz", "statistics.json")
 CHECKSUMS = "checksums.json"
 
 
-def play_dirs(cfg: DictConfig, names, obstacles: list[int]) -> dict[tuple[str, int], Path]:
+def play_dirs(
+    cfg: DictConfig, names, obstacles: list[int], shas: dict[str, str]
+) -> dict[tuple[str, int], Path]:
     """Where the play of each agent of ``names`` on each suite (by index into ``obstacles``, the
-    suites' obstacle counts) of this config is kept."""
+    suites' obstacle counts) of this config is kept; ``shas``: the learned agents' checkpoint hashes."""
     folder = Path(cfg.paths.root) / cfg.paths.outputs / "evaluate" / "plays"
     games = played_on(cfg) | {"simulator": SIMULATOR_VERSION, "plays_version": PLAYS_VERSION}
     suite = {"games": int(cfg.evaluate.games), "seed": int(cfg.evaluate.seed)}
-    agents = {name: {"name": name, **_settings_read(cfg, name)} for name in names}  # one hash a checkpoint
+    agents = {name: {"name": name, **_settings_read(cfg, name, shas)} for name in names}
     return {
         (name, i): folder / digest(games | {"suite": suite | {"obstacles": k}, "agent": agents[name]})
         for i, k in enumerate(obstacles)
@@ -41,13 +43,13 @@ def play_dirs(cfg: DictConfig, names, obstacles: list[int]) -> dict[tuple[str, i
     }
 
 
-def _settings_read(cfg: DictConfig, name: str) -> dict:
+def _settings_read(cfg: DictConfig, name: str, shas: dict[str, str]) -> dict:
     """What decides how agent ``name`` plays beyond the games: nothing for the baseline and the
     scripted expert (they read no agent setting), the agent settings and checkpoint bytes for a
     learned one."""
     if name in SCRIPTED:
         return {}
-    return {**agent_settings(cfg, [name]), "checkpoint": checkpoint_sha(cfg, name)}
+    return {**agent_settings(cfg, [name]), "checkpoint": shas.get(name)}
 
 
 def load_play(folder: Path) -> tuple[Rollout, dict] | None:

@@ -17,6 +17,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from guidepipe.data.atomic import atomic_dir
 from guidepipe.data.keys import source_tags
+from guidepipe.files import sha256
 from guidepipe.report import tables
 from guidepipe.report.html import to_html
 from guidepipe.report.results_file import evaluation_root, find_results
@@ -54,30 +55,36 @@ def training_runs(cfg: DictConfig, learned: dict | None = None, root: Path | Non
 
 def _evaluated_histories(learned: dict, root: Path, folder: Path) -> list[Path]:
     """The files holding the training history of the checkpoints the evaluated agents played, with a
-    note naming the agents whose checkpoint is gone."""
+    note naming the agents whose checkpoint is gone, or whose bytes differ from the sha256 the
+    results record (retrained under the same address since: another model's history)."""
     played: dict[tuple, list[str]] = {}
     for name, source in learned.items():  # bc and bc+plan play one checkpoint: one note names both
-        key = (source.get("checkpoint", ""), source.get("run"))
+        key = (source.get("checkpoint", ""), source.get("run"), source.get("sha256"))
         played.setdefault(key, []).append(name)
     files = []
-    for (checkpoint, run), names in played.items():
+    for (checkpoint, run, sha), names in played.items():
         agents = f"{' and '.join(names)}'s checkpoint"
-        found = _played_checkpoint(root / checkpoint, run, folder)
+        found = _played_checkpoint(root / checkpoint, run, folder, sha)
         if found is None:
             print(
                 f"note: {agents} {root / checkpoint} is missing (moved or deleted since this "
                 "evaluation); its training curve is left out."
             )
+        elif sha is not None and sha256(found) != sha:
+            print(f"note: {agents} {found} changed since this evaluation; its training curve is left out.")
         else:
             last = found.parent / "last.pt"  # its history runs to the last epoch, best.pt's to the best
             files.append(last if last.is_file() else found)
     return files
 
 
-def _played_checkpoint(path: Path, run: str | None, folder: Path) -> Path | None:
+def _played_checkpoint(path: Path, run: str | None, folder: Path, sha: str | None) -> Path | None:
     """The checkpoint an agent played: at its recorded path, or in its run's folder under
-    outputs/checkpoints/ (results made before that folder moved), whose last.pt stands for it."""
-    candidates = [path, folder / str(run) / path.name, folder / str(run) / "last.pt"]
+    outputs/checkpoints/ (results made before that folder moved); for results that record no sha256,
+    that folder's last.pt stands for it, as it did before they did."""
+    candidates = [path, folder / str(run) / path.name]
+    if sha is None:
+        candidates.append(folder / str(run) / "last.pt")
     return next((c for c in candidates if c.is_file() and c.parent.name == run), None)
 
 

@@ -346,3 +346,56 @@ def test_results_name_the_absolute_root_their_checkpoint_paths_start_from(compos
     )
     evaluate.run(compose_cfg(*plays, stage="evaluate"), NullTracker(), out_dir=tmp_path / "run")
     assert json.loads((tmp_path / "run" / "results.json").read_text())["root"] == str(tmp_path.resolve())
+
+
+def test_results_record_each_checkpoints_sha256_and_the_root_hashed_once(
+    compose_cfg, tmp_path, capsys, monkeypatch
+):
+    """A report of an older evaluation showed the history of a model trained since into the same
+    folder; results.json holds the bytes that played (hashed once, for the addresses too) and the
+    root its relative checkpoint paths start from. Results stored before gain both when reused."""
+    from algos.algos_data import write_processed_like
+
+    from guidepipe.files import sha256
+    from guidepipe.stages import evaluate_cache, train
+
+    common = (
+        "repr=world",
+        "train.epochs=2",
+        "train.batch_size=64",
+        "train.progress=false",
+        "model.hidden=[64]",
+    )
+    trained = compose_cfg(*common, "model=bc", stage="train")
+    write_processed_like(trained)
+    best = Path(train.run(trained, NullTracker())["checkpoint"]).parent / "best.pt"
+    hashed = []
+    monkeypatch.setattr(evaluate_cache, "sha256", lambda path: hashed.append(Path(path).name) or sha256(path))
+    plays = (
+        *common,
+        "agent.agents=[bc,bc+plan]",
+        "evaluate.suites=[0]",
+        "evaluate.games=4",
+        "evaluate.gifs=0",
+    )
+    evaluate.run(compose_cfg(*plays, stage="evaluate"), NullTracker(), out_dir=tmp_path / "run1")
+    assert hashed.count("best.pt") == 1  # bc and bc+plan play one file: hashed once for all
+    results = json.loads((tmp_path / "run1" / "results.json").read_text())
+    assert results["root"] == str(tmp_path.resolve())
+    assert {s["sha256"] for s in results["learned_agents"].values()} == {sha256(best)}
+
+    (cache,) = (tmp_path / "outputs" / "evaluate" / "cache").iterdir()
+    older = {k: v for k, v in results.items() if k != "root"}  # as an older guidepipe stored it
+    older["learned_agents"] = {
+        n: {k: v for k, v in s.items() if k != "sha256"} for n, s in older["learned_agents"].items()
+    }
+    (cache / "results.json").write_text(json.dumps(older))
+    checksums = json.loads((cache / "checksums.json").read_text())
+    (cache / "checksums.json").write_text(
+        json.dumps(checksums | {"results.json": sha256(cache / "results.json")})
+    )
+    capsys.readouterr()
+    evaluate.run(compose_cfg(*plays, stage="evaluate"), NullTracker(), out_dir=tmp_path / "run2")
+    assert "reusing" in capsys.readouterr().out  # RESULTS_VERSION kept: not played again
+    reused = json.loads((tmp_path / "run2" / "results.json").read_text())
+    assert reused["root"] == results["root"] and reused["learned_agents"] == results["learned_agents"]

@@ -600,3 +600,36 @@ def test_a_learned_agent_whose_checkpoint_is_gone_is_named(compose_cfg, tmp_path
         in out
     )
     assert "its training curve is left out" in out
+
+
+def test_a_checkpoint_retrained_since_the_evaluation_shows_no_curve(
+    compose_cfg, tmp_path, results_file, capsys
+):
+    """Recordings re-imported and the model retrained into the same folder: the report of the older
+    evaluation showed the new model's history as the one that played."""
+    from guidepipe.files import sha256
+
+    folder = tmp_path / "outputs" / "checkpoints"
+    learned = {}
+    for name, run, kind in (("bc", "bc-lidar-aaa", "none"), ("afbc-256", "afbc-w256-lidar-bbb", "exp")):
+        best = _save_training(folder / run, HISTORY, kind)
+        learned[name] = {"checkpoint": str(best), "run": run, "dataset": "d-1", "sha256": sha256(best)}
+    _save_training(folder / "afbc-w256-lidar-bbb", HISTORY[:1], "exp")  # retrained: other bytes
+    results = json.loads(results_file.read_text())
+    results_file.write_text(json.dumps(results | {"learned_agents": learned}))
+    cfg = compose_cfg(f"report.results={results_file}", stage="report")
+    report.run(cfg, NullTracker())
+    md = (tmp_path / "outputs" / "report" / "report.md").read_text()
+    assert "| bc-lidar-aaa |" in md and "afbc-w256-lidar-bbb" not in md
+    assert "afbc_accuracy.png" not in md
+    assert (
+        f"note: afbc-256's checkpoint {folder / 'afbc-w256-lidar-bbb' / 'best.pt'} changed since this "
+        "evaluation; its training curve is left out." in capsys.readouterr().out
+    )
+    for source in learned.values():  # results from before the hashes were recorded: shown as before
+        del source["sha256"]
+    results_file.write_text(json.dumps(results | {"learned_agents": learned}))
+    report.run(cfg, NullTracker())
+    md = (tmp_path / "outputs" / "report" / "report.md").read_text()
+    assert "| afbc-w256-lidar-bbb | d-1 | lidar | exp | 256 | ? | 1 | 61.0 | 60.0 |" in md
+    assert "note:" not in capsys.readouterr().out
