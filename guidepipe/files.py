@@ -4,7 +4,6 @@ a process that wrote a file still runs."""
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import hashlib
 import os
 import re
@@ -14,6 +13,11 @@ import time
 from pathlib import Path
 
 from omegaconf import DictConfig
+
+try:
+    import fcntl
+except ImportError:  # not on Windows: what locks would guard runs unlocked there
+    fcntl = None
 
 # This machine's name as temporaries carry it: in a folder several machines share (a cluster's), a
 # temporary's pid says whether its writer still runs only on the machine that wrote it.
@@ -120,6 +124,9 @@ def held_exclusively(lock: Path, waiting: str):
     Where no lock can be taken (a read-only folder, a filesystem without ``flock``) the block runs
     unlocked, as before locks: what it writes says what is wrong, if anything."""
     lock = Path(lock)
+    if fcntl is None:
+        yield
+        return
     with contextlib.ExitStack() as stack:
         try:
             lock.parent.mkdir(parents=True, exist_ok=True)

@@ -62,6 +62,12 @@ def _check_hydra_section(stage: str, values: list[str], names: list[str], packag
         for p in packages
         if p.split(".")[:2] in (["hydra", "run"], ["hydra", "sweep"]) and p.count(".") >= 2
     ]
+    hydra_packages = [p for p in packages if p == "hydra" or p.startswith("hydra.")]
+    if hydra_packages and not {"hydra", "all"} & set(values):
+        raise ConfigError(
+            f"-p {hydra_packages[0]} names a key of Hydra's section, which --cfg job does not print: "
+            f"`guidepipe {stage} --cfg all -p {hydra_packages[0]}` prints it."
+        )
     if "hydra.sweep.subdir" in packages:
         raise ConfigError(
             "hydra.sweep.subdir is each sweep job's number, which exists only in a sweep (-m), and --cfg "

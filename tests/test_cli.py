@@ -151,6 +151,10 @@ def test_hydras_cfg_flag_prints_the_composed_config_and_runs_nothing(flags, tmp_
         (["--cfg", "hydra", "--resolve"], "--cfg all --resolve -p hydra"),
         (["--cfg", "hydra", "-p", "hydra.run.dir"], "--cfg all -p hydra.run.dir"),
         (["--cfg", "all", "-p", "hydra.sweep.subdir"], "exists only in a sweep"),
+        (
+            ["--cfg", "job", "-p", "hydra.run.dir"],
+            "--cfg all -p hydra.run.dir",
+        ),  # Hydra's "not found", exit 1
         # explained as a value to quote, and the quoting it advised failed the same way
         (["--info"], "unknown option --info"),
         (["-cd", "conf2"], "unknown option -cd"),

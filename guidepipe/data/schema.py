@@ -229,7 +229,9 @@ def _check_outcomes(frames: pd.DataFrame, path: str) -> None:
             )
 
 
-REWARD_TOLERANCE = 1e-5  # the column is float32: rounding of the sum is below 1e-7
+# The column is float32: its rounding grows with the value (2.3e-5 at 1000), so the tolerance is relative
+# beside a small absolute one for rewards near 0.
+REWARD_RTOL, REWARD_ATOL = 1e-6, 1e-5
 
 
 def _check_rewards(frames: pd.DataFrame, rewards: dict, path: str) -> None:
@@ -243,7 +245,7 @@ def _check_rewards(frames: pd.DataFrame, rewards: dict, path: str) -> None:
         + w["robot_collision"] * frames["robot_bumped"].to_numpy()
     )
     reward = frames["reward"].to_numpy(np.float64)
-    bad = np.flatnonzero(np.abs(reward - expected) > REWARD_TOLERANCE)
+    bad = np.flatnonzero(~np.isclose(reward, expected, rtol=REWARD_RTOL, atol=REWARD_ATOL))
     if bad.size:
         row, episode, t = _first_row(frames, bad)
         weights = ", ".join(f"{k} {v:g}" for k, v in w.items())

@@ -281,12 +281,16 @@ def _game_table(agent: str, suite: str, rollout, loops, stalls) -> pd.DataFrame:
 
 
 def _write_games(path: Path, table: pd.DataFrame) -> None:
-    """Write to a temporary sibling named by its writer, then rename (a killed writer's is removed
-    by the next write into the folder, as ``atomic_write_text``'s)."""
+    """Write to a temporary sibling named by its writer, then rename; an interrupted write removes its
+    temporary (one of a killed writer goes with the next write into the folder)."""
     remove_dead_temporaries(path.parent, TMP_PID)
     tmp = path.with_name(f".{path.name}.tmp-{writer_tag()}")
-    table.to_parquet(tmp, index=False)
-    tmp.replace(path)
+    try:
+        table.to_parquet(tmp, index=False)
+        tmp.replace(path)
+    except BaseException:  # interrupted or failed: the run dir holds no half file
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def _metric_prefix(agent: str, suite: str) -> str:

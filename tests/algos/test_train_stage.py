@@ -321,11 +321,14 @@ def test_the_same_training_launched_twice_at_once_waits_for_the_first_and_reuses
     from guidepipe.files import held_exclusively
 
     cfg = compose_cfg(*FAST, "model=bc", stage="train")
+    other = compose_cfg(
+        *FAST, "model=bc", stage="train"
+    )  # its own: OmegaConf resolves in place, per thread unsafely
     write_processed_like(cfg)
     stable = train.checkpoint_dir(cfg)
     second: dict = {}
     with held_exclusively(stable.with_name(f".{stable.name}.lock"), "unused"):  # the first training
-        waiting = threading.Thread(target=lambda: second.update(train.run(cfg, NullTracker())))
+        waiting = threading.Thread(target=lambda: second.update(train.run(other, NullTracker())))
         waiting.start()
         first = train._run_held(cfg, NullTracker(), stable)
         assert waiting.is_alive()  # it waits while the first trains
@@ -379,6 +382,15 @@ def test_where_no_lock_can_be_taken_the_block_runs_unlocked(tmp_path, monkeypatc
     with held_exclusively(tmp_path / ".x.lock", "x is busy"):
         ran.append(True)
     assert ran == [True]
+
+
+def test_without_fcntl_the_block_runs_unlocked(tmp_path, monkeypatch):
+    """Windows has no fcntl: importing guidepipe.files failed, and with it nearly every stage."""
+    from guidepipe import files
+
+    monkeypatch.setattr(files, "fcntl", None)
+    with files.held_exclusively(tmp_path / ".x.lock", "x is busy"):
+        assert not (tmp_path / ".x.lock").exists()
 
 
 def test_training_threads_follow_the_config_then_omp_num_threads(monkeypatch):

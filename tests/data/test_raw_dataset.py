@@ -212,3 +212,24 @@ def test_without_map_size_or_weights_in_the_manifest_goals_and_rewards_are_not_c
     frames = make_frames([[(S, S), (1, S)]]).assign(reward=np.float32(0.5))
     write_raw(tmp_path / "ds", frames, make_maps(1).assign(goal_x=900.0), {"source": "test", "config": {}})
     assert read_raw(tmp_path / "ds").maps.goal_x.iat[0] == 900.0
+
+
+def test_rewards_of_large_weights_pass_as_stored_in_float32(tmp_path, make_frames, make_maps):
+    """The check's absolute 1e-5 refused the tool's own games with goal=1000 (float32 holds 999.999 to
+    about 2e-5), after collect had played them all."""
+    weights = {"goal": 1000.0, "human_collision": -1000.0, "robot_collision": -0.1, "step": -0.001}
+    frames = make_frames([[(S, S), (1, S), (0, 2)]])
+    expected = (
+        weights["step"] + weights["goal"] * frames.success + weights["robot_collision"] * frames.robot_bumped
+    )
+    frames = frames.assign(reward=expected.astype(np.float32))
+    manifest = {
+        "source": "live",
+        "config": {"collect_env": {**RULES, "rewards": weights}},
+        "config_hash": "x",
+    }
+    write_raw(tmp_path / "ds", frames, make_maps(1), manifest)
+    assert read_raw(tmp_path / "ds").frames.reward.iat[-1] == np.float32(999.999)
+    off = frames.assign(reward=frames.reward.where(~frames.success, np.float32(999.9)))
+    with pytest.raises(GuidepipeError, match="has reward 999.9, not 999.999"):
+        write_raw(tmp_path / "off", off, make_maps(1), manifest)

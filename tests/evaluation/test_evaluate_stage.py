@@ -3,6 +3,8 @@
 import json
 from pathlib import Path
 
+import pytest
+
 from guidepipe.stages import evaluate
 from guidepipe.tracking import NullTracker
 
@@ -399,3 +401,19 @@ def test_results_record_each_checkpoints_sha256_and_the_root_hashed_once(
     assert "reusing" in capsys.readouterr().out  # RESULTS_VERSION kept: not played again
     reused = json.loads((tmp_path / "run2" / "results.json").read_text())
     assert reused["root"] == results["root"] and reused["learned_agents"] == results["learned_agents"]
+
+
+def test_an_interrupted_games_write_leaves_no_temporary(tmp_path, monkeypatch):
+    """The temporary of an interrupted games.parquet stayed in the run dir, which no later write enters."""
+    import pandas as pd
+
+    from guidepipe.stages.evaluate import _write_games
+
+    def cut_short(self, path, **kwargs):
+        Path(path).write_bytes(b"PAR1")  # half a file
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(pd.DataFrame, "to_parquet", cut_short)
+    with pytest.raises(KeyboardInterrupt):
+        _write_games(tmp_path / "games.parquet", pd.DataFrame({"game": [0, 1]}))
+    assert list(tmp_path.iterdir()) == []
