@@ -53,22 +53,53 @@ def paired_difference_of_counts(
     return (delta, max(-1.0, lower), min(1.0, upper))
 
 
-def is_policy_loop(robot: np.ndarray, window: int = 40, max_states: int = 3, coverage: float = 0.8) -> bool:
+SPOT_TOLERANCE = 0.5  # positions this close are one spot (a robot step is several units; drags move less)
+
+
+def _spots(robot: np.ndarray, tolerance: float = SPOT_TOLERANCE) -> np.ndarray:
+    """A spot label per position: each position joins the first spot within ``tolerance`` (per axis)
+    of that spot's first position, else starts a new one. Rounding split one place into two where a
+    drag moved the robot by a tenth of a unit."""
+    centres: list[np.ndarray] = []
+    labels = np.empty(len(robot), dtype=np.int64)
+    for i, point in enumerate(robot):
+        near = next((k for k, c in enumerate(centres) if np.all(np.abs(point - c) <= tolerance)), None)
+        if near is None:
+            near = len(centres)
+            centres.append(point)
+        labels[i] = near
+    return labels
+
+
+def _returns(labels: np.ndarray) -> int:
+    """How often the robot stepped back onto a spot it had left."""
+    seen, count = {int(labels[0])}, 0
+    for previous, label in zip(labels[:-1], labels[1:], strict=True):
+        if label != previous and int(label) in seen:
+            count += 1
+        seen.add(int(label))
+    return count
+
+
+def is_policy_loop(
+    robot: np.ndarray, window: int = 40, max_states: int = 3, coverage: float = 0.8, returns: int = 2
+) -> bool:
     """True if over the last ``window`` steps the robot keeps revisiting 2-3 spots (the paper's
     failure mode: the agent's actions make 2 or 3 states repeat).
 
-    ``robot`` is its (T,2) trajectory. The ``max_states`` most visited robot positions must cover
-    ``coverage`` of the window, with at least two of them visited twice or more, and no one spot may
-    hold ``coverage`` of it alone (that is a stall, ``is_stall``). The robot's spots, not the joint
-    (robot, human) states: a human's single step on a slack leash split a robot's back-and-forth
-    against a wall into a dozen joint states, and the game counted as neither loop nor stall. A walk
-    that makes progress, however slowly, visits new spots.
+    ``robot`` is its (T,2) trajectory. The ``max_states`` most visited spots must cover ``coverage``
+    of the window, the robot must step back onto a spot it had left ``returns`` times or more, and no
+    one spot may hold ``coverage`` of the window alone (that is a stall, ``is_stall``). A walk that
+    makes progress, however slowly and with whatever pauses, never steps back. The robot's spots,
+    not joint (robot, human) states: a human's single step on a slack leash split a robot's
+    back-and-forth against a wall into a dozen joint states, and the game counted as neither loop
+    nor stall.
     """
     if len(robot) < window:
         return False
-    _, counts = np.unique(np.round(robot[-window:], 1), axis=0, return_counts=True)
-    top = np.sort(counts)[::-1][:max_states]
-    cycles = top.sum() >= coverage * window and np.sum(top >= 2) >= 2
+    labels = _spots(robot[-window:])
+    top = np.sort(np.bincount(labels))[::-1][:max_states]
+    cycles = top.sum() >= coverage * window and _returns(labels) >= returns
     return bool(cycles and top[0] < coverage * window)
 
 
@@ -77,8 +108,7 @@ def is_stall(robot: np.ndarray, window: int = 40, coverage: float = 0.8) -> bool
     an obstacle or a wall, or waiting), not cycling."""
     if len(robot) < window:
         return False
-    _, counts = np.unique(np.round(robot[-window:], 1), axis=0, return_counts=True)
-    return bool(counts.max() >= coverage * window)
+    return bool(np.bincount(_spots(robot[-window:])).max() >= coverage * window)
 
 
 def seed_bootstrap(

@@ -95,6 +95,18 @@ def test_a_robot_going_back_and_forth_at_a_wall_is_a_loop_whatever_the_human_doe
     assert is_policy_loop(robot) and not is_stall(robot)
 
 
+def test_a_paused_walk_forward_and_a_drift_within_a_spot_are_no_loops():
+    """Counted as loops by visits alone (the review of session 21): a robot creeping forward in runs of
+    2, 8, 24 and 6 steps never steps back; 16 steps at one place and 23 a tenth of a unit away are one
+    spot, a stall."""
+    creeping = np.array(
+        [(166.0, y) for y, n in ((198, 2), (196, 8), (194, 24), (192, 6)) for _ in range(n)], float
+    )
+    assert not is_policy_loop(creeping) and not is_stall(creeping)
+    drift = np.array([(166.9, 231.0)] * 17 + [(166.8, 231.1)] * 23)
+    assert not is_policy_loop(drift) and is_stall(drift)
+
+
 def test_a_robot_pinned_on_one_spot_is_a_stall_not_a_loop():
     """The baseline pushing into an obstacle while the human's random steps move about: no action of
     the agent makes a cycle."""
