@@ -122,11 +122,13 @@ def held_exclusively(lock: Path, waiting: str):
     the block. If another holds it, print ``waiting`` with its writer (``<pid>-<host>``) and wait:
     the block then sees what the other left behind. Released when the holder ends, however it ends.
     Where no lock can be taken (a read-only folder, a filesystem without ``flock``) the block runs
-    unlocked, as before locks: what it writes says what is wrong, if anything."""
+    unlocked, as before locks: what it writes says what is wrong, if anything. Yields whether it
+    waited for another holder."""
     lock = Path(lock)
     if fcntl is None:
-        yield
+        yield False
         return
+    waited = False
     with contextlib.ExitStack() as stack:
         try:
             lock.parent.mkdir(parents=True, exist_ok=True)
@@ -139,6 +141,7 @@ def held_exclusively(lock: Path, waiting: str):
                     f"note: {waiting} (process {f.read().strip() or 'unknown'}); waiting for it.", flush=True
                 )
                 fcntl.flock(f, fcntl.LOCK_EX)
+                waited = True
             stack.callback(fcntl.flock, f, fcntl.LOCK_UN)
             f.seek(0)
             f.truncate()
@@ -146,4 +149,4 @@ def held_exclusively(lock: Path, waiting: str):
             f.flush()
         except OSError:  # a read-only folder, a filesystem without locks: unlocked
             stack.close()
-        yield
+        yield waited

@@ -100,14 +100,30 @@ def run(cfg: DictConfig, tracker) -> dict:
     # One training per address at a time: the same model launched twice (two terminals, a parallel
     # sweep whose values the training does not read) waits for the first and reuses its model.
     lock = stable.with_name(f".{stable.name}.lock")
-    with held_exclusively(lock, f"{stable.name} is being trained by another process"):
-        return _run_held(cfg, tracker, stable)
+    force = bool(cfg.train.get("force", False))
+    before = _written(stable / "best.pt")
+    with held_exclusively(lock, f"{stable.name} is being trained by another process") as waited:
+        if waited and force and _written(stable / "best.pt") not in (None, before):
+            # the process waited for trained it afresh: train.force once is what was asked, not N times
+            print(
+                f"note: the other process trained {stable.name} afresh meanwhile; train.force=true is done."
+            )
+            force = False
+        return _run_held(cfg, tracker, stable, force)
 
 
-def _run_held(cfg: DictConfig, tracker, stable: Path) -> dict:
+def _written(path: Path) -> tuple[int, int, int] | None:
+    """What tells one write of ``path`` from another (inode, size, mtime), None if it does not exist."""
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        return None
+    return st.st_ino, st.st_size, st.st_mtime_ns
+
+
+def _run_held(cfg: DictConfig, tracker, stable: Path, force: bool) -> dict:
     from guidepipe.data.processed import load_processed
 
-    force = bool(cfg.train.get("force", False))
     usable = (stable / "best.pt").exists() and not force and best_loads(stable / "best.pt")
     taken = (
         ("best.pt", "last.pt") if cfg.train.resume else ("best.pt",)

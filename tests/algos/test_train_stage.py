@@ -330,13 +330,34 @@ def test_the_same_training_launched_twice_at_once_waits_for_the_first_and_reuses
     with held_exclusively(stable.with_name(f".{stable.name}.lock"), "unused"):  # the first training
         waiting = threading.Thread(target=lambda: second.update(train.run(other, NullTracker())))
         waiting.start()
-        first = train._run_held(cfg, NullTracker(), stable)
+        first = train._run_held(cfg, NullTracker(), stable, force=False)
         assert waiting.is_alive()  # it waits while the first trains
     waiting.join(timeout=60)
     out = capsys.readouterr().out
     assert not first["skipped"] and second["skipped"]
     assert second["best_val_acc"] == first["best_val_acc"]
     assert f"{stable.name} is being trained by another process" in out and "waiting for it" in out
+
+
+def test_a_forced_training_launched_twice_at_once_trains_once(compose_cfg, capsys):
+    """With train.force=true the second waited, then trained the model again (a parallel sweep over a
+    value the training does not read trained it once per job, one after another)."""
+    import threading
+
+    from guidepipe.files import held_exclusively
+
+    cfg = compose_cfg(*FAST, "model=bc", "train.force=true", stage="train")
+    other = compose_cfg(*FAST, "model=bc", "train.force=true", stage="train")
+    write_processed_like(cfg)
+    stable = train.checkpoint_dir(cfg)
+    second: dict = {}
+    with held_exclusively(stable.with_name(f".{stable.name}.lock"), "unused"):
+        waiting = threading.Thread(target=lambda: second.update(train.run(other, NullTracker())))
+        waiting.start()
+        first = train._run_held(cfg, NullTracker(), stable, force=True)
+    waiting.join(timeout=60)
+    assert not first["skipped"] and second["skipped"]
+    assert f"the other process trained {stable.name} afresh meanwhile" in capsys.readouterr().out
 
 
 def test_a_lock_waits_for_its_holder_and_names_it(tmp_path, capsys):
