@@ -8,6 +8,25 @@ import pytest
 from guidepipe.stages import evaluate
 from guidepipe.tracking import NullTracker
 
+SMALL_BC = (
+    "repr=world",
+    "train.epochs=2",
+    "train.batch_size=64",
+    "train.progress=false",
+    "model.hidden=[64]",
+)
+
+
+def _trained_bc(compose_cfg) -> tuple[tuple[str, ...], Path]:
+    """A small BC trained on a synthetic dataset: (the overrides it was trained with, its folder)."""
+    from algos.algos_data import write_processed_like
+
+    from guidepipe.stages import train
+
+    trained = compose_cfg(*SMALL_BC, "model=bc", stage="train")
+    write_processed_like(trained)
+    return SMALL_BC, Path(train.run(trained, NullTracker())["checkpoint"]).parent
+
 
 def test_evaluate_writes_results_and_reuses_them(compose_cfg, tmp_path, capsys):
     overrides = ("agent.agents=[baseline]", "evaluate.suites=[0]", "evaluate.games=12", "evaluate.gifs=1")
@@ -208,20 +227,7 @@ def test_reused_results_name_the_checkpoint_this_run_was_given(compose_cfg, tmp_
     """A copy of a checkpoint has the same bytes, so its results are reused; they named the original."""
     import shutil
 
-    from algos.algos_data import write_processed_like
-
-    from guidepipe.stages import train
-
-    common = (
-        "repr=world",
-        "train.epochs=2",
-        "train.batch_size=64",
-        "train.progress=false",
-        "model.hidden=[64]",
-    )
-    trained = compose_cfg(*common, "model=bc", stage="train")
-    write_processed_like(trained)
-    folder = Path(train.run(trained, NullTracker())["checkpoint"]).parent
+    common, folder = _trained_bc(compose_cfg)
     plays = (*common, "agent.agents=[bc]", "evaluate.suites=[0]", "evaluate.games=4", "evaluate.gifs=0")
     evaluate.run(compose_cfg(*plays, stage="evaluate"), NullTracker(), out_dir=tmp_path / "run1")
     shutil.copytree(folder, tmp_path / "copy")
@@ -356,21 +362,12 @@ def test_results_record_each_checkpoints_sha256_and_the_root_hashed_once(
     """A report of an older evaluation showed the history of a model trained since into the same
     folder; results.json holds the bytes that played (hashed once, for the addresses too) and the
     root its relative checkpoint paths start from. Results stored before gain both when reused."""
-    from algos.algos_data import write_processed_like
 
     from guidepipe.files import sha256
-    from guidepipe.stages import evaluate_cache, train
+    from guidepipe.stages import evaluate_cache
 
-    common = (
-        "repr=world",
-        "train.epochs=2",
-        "train.batch_size=64",
-        "train.progress=false",
-        "model.hidden=[64]",
-    )
-    trained = compose_cfg(*common, "model=bc", stage="train")
-    write_processed_like(trained)
-    best = Path(train.run(trained, NullTracker())["checkpoint"]).parent / "best.pt"
+    common, folder = _trained_bc(compose_cfg)
+    best = folder / "best.pt"
     hashed = []
     monkeypatch.setattr(evaluate_cache, "sha256", lambda path: hashed.append(Path(path).name) or sha256(path))
     plays = (
