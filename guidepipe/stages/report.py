@@ -179,7 +179,7 @@ def _write_report(cfg: DictConfig, tmp: Path, results: dict, results_path: Path,
     sections.append(("Success against obstacle count", "image", "figures/success_vs_obstacles.png"))
     root = evaluation_root(cfg, results, results_path)
     sections += _training_sections(cfg, tmp, plots, results.get("learned_agents"), root)
-    sections += _representation_sections(cfg)
+    sections += _representation_sections(cfg, root)
     sections += _gif_sections(results, results_path, tmp)
     env = results["env"] + _changed_from_preset(results, "env", "env")
     human = results["human"] + _changed_from_preset(results, "human", "human")
@@ -323,11 +323,14 @@ def _critic_width(model: dict) -> str:
     return "-" if model["filter"] == "none" else str(model["critic_width"])  # BC has no critic
 
 
-def _representation_sections(cfg: DictConfig) -> list:
+def _representation_sections(cfg: DictConfig, root: Path | None = None) -> list:
     """The representation comparison, one line per representation and agent (``pipeline.models``
     may hold more than BC), titled with the data and games it was measured on: those can differ
-    from the evaluation the rest of the report shows."""
-    path = Path(cfg.paths.root) / cfg.paths.outputs / "experiments" / "representations.json"
+    from the evaluation the rest of the report shows. Read from the evaluation's root (``root``)
+    where it ran there, else from this run's."""
+    roots = [r for r in (root, Path(cfg.paths.root)) if r is not None]
+    found = [r / cfg.paths.outputs / "experiments" / "representations.json" for r in roots]
+    path = next((p for p in found if p.exists()), found[-1])
     if not path.exists():
         return [("Representations", "text", "Not run yet: `guidepipe all experiment=representations`.")]
     comparison = json.loads(path.read_text())

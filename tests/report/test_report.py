@@ -311,6 +311,25 @@ def test_representation_table_names_each_agent_and_the_data_it_was_measured_on(
     assert "| world | bc | 61.0 | 75.0 [" in section and "| world | afbc-128 | 64.0 | 75.0 [" in section
 
 
+def test_a_report_made_from_another_folder_shows_the_evaluations_representation_comparison(
+    compose_cfg, tmp_path, results_file, monkeypatch
+):
+    """It read outputs/experiments/representations.json under the report's own paths.root only."""
+    rows = [
+        {"repr": "world", "agent": "bc", "val_acc": 0.61, "success": {"0-obs": _row("x", "0-obs", 0, 150)}}
+    ]
+    lab = tmp_path / "lab"
+    path = lab / "outputs" / "experiments" / "representations.json"
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps({"context": {}, "rows": rows}))
+    results_file.write_text(json.dumps(json.loads(results_file.read_text()) | {"root": str(lab)}))
+    (tmp_path / "elsewhere").mkdir()
+    monkeypatch.chdir(tmp_path / "elsewhere")
+    report.run(compose_cfg(f"report.results={results_file}", stage="report"), NullTracker())
+    section = (tmp_path / "outputs" / "report" / "report.md").read_text().split("## Representations")[1]
+    assert "| world (settings not recorded) | bc | 61.0 | 75.0 [" in section
+
+
 def test_representation_rows_name_their_settings_and_the_seeds_of_their_val_acc(
     compose_cfg, tmp_path, results_file
 ):
