@@ -36,23 +36,29 @@ def writer_tag(pid: int | None = None) -> str:
     return f"{os.getpid() if pid is None else pid}-{HOST}"
 
 
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write to a temporary sibling, then rename: readers never see half a file."""
+def atomic_write(path: Path, write) -> None:
+    """``write(tmp)`` into a temporary sibling named by its writer, then rename: readers never see
+    half a file. An interrupted write removes its temporary; a killed writer's goes with the next
+    write into the folder."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     remove_dead_temporaries(path.parent, TMP_PID)
     tmp = path.with_name(f".{path.name}.tmp-{writer_tag()}")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write(path, lambda tmp: tmp.write_text(text))
 
 
 def atomic_copy(src: Path, dst: Path) -> None:
-    """Copy to a temporary sibling, then rename: ``dst`` is the whole copy or what it was before."""
-    dst = Path(dst)
-    remove_dead_temporaries(dst.parent, TMP_PID)
-    tmp = dst.with_name(f".{dst.name}.tmp-{writer_tag()}")
-    shutil.copy2(src, tmp)
-    os.replace(tmp, dst)
+    """``dst`` is the whole copy of ``src`` or what it was before."""
+    atomic_write(dst, lambda tmp: shutil.copy2(src, tmp))
 
 
 def run_dir(cfg: DictConfig, stage: str) -> Path:

@@ -74,8 +74,9 @@ def recorded_env(manifest: dict) -> dict:
 def env_rewards(env: dict) -> dict | None:
     """The reward weights of a collect_env section, None when it does not name all four."""
     rewards = env.get("rewards")
-    names = ("goal", "human_collision", "robot_collision", "step")
-    if not isinstance(rewards, dict) or not all(isinstance(rewards.get(k), (int, float)) for k in names):
+    if not isinstance(rewards, dict) or not all(
+        isinstance(rewards.get(k), (int, float)) for k in schema.REWARD_TERMS
+    ):
         return None
     return rewards
 

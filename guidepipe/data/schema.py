@@ -12,7 +12,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from guidepipe.env.params import RewardWeights
 from guidepipe.errors import GuidepipeError
+
+REWARD_TERMS = tuple(RewardWeights.__dataclass_fields__)  # goal, human_collision, robot_collision, step
 
 SCHEMA_VERSION = 1
 EPISODE_MAX = np.iinfo(np.int32).max  # episode ids and steps are stored as int32
@@ -237,7 +240,7 @@ REWARD_RTOL, REWARD_ATOL = 1e-6, 1e-5
 def _check_rewards(frames: pd.DataFrame, rewards: dict, path: str) -> None:
     """Each frame's reward is the weighted sum the env gives (guidepipe.env.core): the returns and the
     critic learn from the column, while the data's hash says it follows these weights."""
-    w = {k: float(rewards[k]) for k in ("goal", "human_collision", "robot_collision", "step")}
+    w = {k: float(rewards[k]) for k in REWARD_TERMS}
     expected = (
         w["step"]
         + w["goal"] * frames["success"].to_numpy()

@@ -38,7 +38,7 @@ from guidepipe.evaluation.seeds import (
     summary_rows,
     train_seeds,
 )
-from guidepipe.files import TMP_PID, atomic_write_text, remove_dead_temporaries, run_dir, writer_tag
+from guidepipe.files import atomic_write, atomic_write_text, run_dir
 from guidepipe.progress import plays_progress, step_progress
 from guidepipe.stages.evaluate_cache import (
     SCRIPTED,
@@ -281,16 +281,7 @@ def _game_table(agent: str, suite: str, rollout, loops, stalls) -> pd.DataFrame:
 
 
 def _write_games(path: Path, table: pd.DataFrame) -> None:
-    """Write to a temporary sibling named by its writer, then rename; an interrupted write removes its
-    temporary (one of a killed writer goes with the next write into the folder)."""
-    remove_dead_temporaries(path.parent, TMP_PID)
-    tmp = path.with_name(f".{path.name}.tmp-{writer_tag()}")
-    try:
-        table.to_parquet(tmp, index=False)
-        tmp.replace(path)
-    except BaseException:  # interrupted or failed: the run dir holds no half file
-        tmp.unlink(missing_ok=True)
-        raise
+    atomic_write(path, lambda tmp: table.to_parquet(tmp, index=False))
 
 
 def _metric_prefix(agent: str, suite: str) -> str:
