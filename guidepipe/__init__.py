@@ -4,18 +4,12 @@ __version__ = "0.1.0"
 
 
 def _register_gymnasium_env() -> None:
-    """Make ``gymnasium.make("guidepipe/GuideLeash-v0")`` work after ``import guidepipe``.
+    """Make ``gymnasium.make("guidepipe/GuideLeash-v0")`` work after ``import guidepipe``, whether
+    gymnasium is imported before or after. It is not imported here: that made every command's first
+    0.2 s one where Ctrl-C showed a traceback (guidepipe/env/gym_registration.py)."""
+    from guidepipe.env.gym_registration import register_when_imported
 
-    Registration is by entry-point string, so the simulator and scipy load only on ``make``;
-    without gymnasium installed there is nothing to register.
-    """
-    from importlib.util import find_spec
-
-    if find_spec("gymnasium") is None:
-        return
-    from guidepipe.env.gym import register
-
-    register()
+    register_when_imported()
 
 
 _register_gymnasium_env()

@@ -302,11 +302,11 @@ def _hydra_run(stage: str, overrides: list[str], multirun: bool, flags: tuple[st
 
 
 def main(argv: list[str] | None = None) -> None:
-    from guidepipe.quiet_stdout import QuietWhenClosed
-
     stdout = sys.stdout
     args = list(sys.argv[1:] if argv is None else argv)
-    try:
+    try:  # from the first import on: a Ctrl-C at any moment after this gets the note, not a traceback
+        from guidepipe.quiet_stdout import QuietWhenClosed
+
         with contextlib.suppress(AttributeError, OSError):
             stdout.fileno()  # a real stream (not a test's capture): quiet when its reader goes away
             sys.stdout = QuietWhenClosed(stdout)

@@ -474,6 +474,38 @@ def test_ctrl_c_while_the_config_is_composed_gives_the_note_not_a_traceback(
         cli.main([*args, "debug=true"])
 
 
+# Runs `python -m guidepipe ARGS` with a real SIGINT sent to itself when MODULE is first imported.
+SIGINT_ON_IMPORT = """
+import os, runpy, signal, sys
+
+MODULE = sys.argv[1]
+
+class SigintOnImport:
+    def find_spec(self, name, path=None, target=None):
+        if name == MODULE:
+            sys.meta_path.remove(self)
+            os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C lands while the module is being imported
+        return None
+
+sys.meta_path.insert(0, SigintOnImport())
+sys.argv = ["guidepipe", *sys.argv[2:]]
+runpy.run_module("guidepipe", run_name="__main__", alter_sys=True)
+"""
+
+
+@pytest.mark.parametrize("module", ["numpy", "hydra"])
+def test_ctrl_c_in_the_start_up_imports_gives_the_note_not_a_traceback(module, tmp_path):
+    """`import guidepipe` imported gymnasium (and numpy), 0.2 s before the CLI's Ctrl-C handling was in
+    force: a Ctrl-C then showed a traceback and ended by SIGINT."""
+    args = ["collect", "collect.games=2", "collect.max_steps=20", f"paths.root={tmp_path}", "tracking=none"]
+    result = subprocess.run(
+        [sys.executable, "-c", SIGINT_ON_IMPORT, module, *args], capture_output=True, text=True, timeout=60
+    )
+    assert "Traceback" not in result.stderr, result.stderr
+    assert result.returncode == 130 and result.stderr.strip().startswith("guidepipe collect: interrupted.")
+    assert not (tmp_path / "data").exists()
+
+
 def _unhandled_interrupt_mark_found() -> bool:
     import ctypes
 

@@ -31,10 +31,10 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from guidepipe.env import core
+from guidepipe.env import core, gym_registration
 from guidepipe.env.params import N_ACTIONS, EnvParams, HumanParams, RewardWeights, State
 
-ENV_ID = "guidepipe/GuideLeash-v0"
+ENV_ID = gym_registration.ENV_ID
 # Mirrors conf/env/*.yaml (tests/env/test_gym.py checks they agree).
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
@@ -335,11 +335,5 @@ class GuideLeashEnv(gymnasium.Env):
 
 
 def register() -> None:
-    """Register ``guidepipe/GuideLeash-v0`` by entry-point string (the env loads on ``make``), with the
-    batched ``GuideLeashVectorEnv`` as its vector entry point."""
-    if ENV_ID not in gymnasium.registry:
-        gymnasium.register(
-            id=ENV_ID,
-            entry_point="guidepipe.env.gym:GuideLeashEnv",
-            vector_entry_point="guidepipe.env.gym_vector:GuideLeashVectorEnv",
-        )
+    """Register ``guidepipe/GuideLeash-v0`` (``import guidepipe`` does it: gym_registration.py)."""
+    gym_registration.register(gymnasium)

@@ -31,6 +31,28 @@ def test_check_env_passes(kwargs):
     check_env(gymnasium.make(ENV_ID, **kwargs).unwrapped)
 
 
+@pytest.mark.parametrize(
+    "imports", ["import guidepipe", "import gymnasium, guidepipe", "import guidepipe, gymnasium.spaces"]
+)
+def test_import_guidepipe_registers_the_env_without_importing_gymnasium(imports):
+    """`import guidepipe` imported gymnasium and numpy (0.2 s of every command's start-up, in which a
+    Ctrl-C showed a traceback); the env is registered when gymnasium is imported, in either order."""
+    import subprocess
+    import sys
+
+    script = (
+        f"import sys\n{imports}\n"
+        "print(sorted({'gymnasium', 'numpy'} & set(sys.modules)))\n"
+        "import gymnasium\n"
+        f"print(type(gymnasium.make({ENV_ID!r}).unwrapped).__name__)\n"
+    )
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    imported, made = result.stdout.split("\n")[:2]
+    assert imported == ("[]" if imports == "import guidepipe" else "['gymnasium', 'numpy']")
+    assert made == "GuideLeashEnv"
+
+
 def test_make_gives_the_registered_env():
     env = gymnasium.make(ENV_ID)
     assert isinstance(env.unwrapped, GuideLeashEnv)
