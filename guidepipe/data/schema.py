@@ -289,7 +289,7 @@ def check_maps(
     maps: pd.DataFrame, frames: pd.DataFrame, path: str, size: tuple[float, float] | None = None
 ) -> None:
     """The columns, obstacles of positive size, one map per episode of ``frames``, and with ``size``
-    (the manifest's collect_env width and height) every goal centre on the map."""
+    (the manifest's collect_env width and height) every goal centre and every obstacle on the map."""
     k = n_obstacle_slots(maps)
     check_frame(maps, map_columns(k), path)
     check_range(maps, "n_obstacles", 0, k, path)
@@ -306,6 +306,8 @@ def check_maps(
             f"{path}: obstacle {j} of episode {int(maps['episode'].iat[i])} (row {i}) has size "
             f"{sizes[i, j, 0]:g} x {sizes[i, j, 1]:g}; an obstacle's width and height are above 0. {REMAKE}"
         )
+    if size is not None:
+        _check_obstacles_on_map(maps, real, size, path)
     twice = maps["episode"].duplicated().to_numpy()
     if twice.any():
         raise GuidepipeError(
@@ -330,4 +332,24 @@ def _check_goals(maps: pd.DataFrame, size: tuple[float, float], path: str) -> No
             f"{path}: the goal centre ({x[i]:g}, {y[i]:g}) of episode {int(maps['episode'].iat[i])} (row {i}) is off "
             f"the {width:g} x {height:g} map of the manifest's collect_env ({off.size} map(s) in all). Write the goal's "
             f"centre, not a corner, or set collect_env.width/height to the map the games were played on. {REMAKE}"
+        )
+
+
+def _check_obstacles_on_map(
+    maps: pd.DataFrame, real: np.ndarray, size: tuple[float, float], path: str
+) -> None:
+    """An obstacle wholly off the map is one no player meets, so the map is not the one the games were
+    played on: the importer's rule for a map file (importer.read_map), touching the border counting as off."""
+    width, height = size
+    k = real.shape[1]
+    x, y, w, h = (maps[[f"obs_{j}_{f}" for j in range(k)]].to_numpy() for f in OBSTACLE_FIELDS)
+    off = np.argwhere(real & ((x >= width) | (y >= height) | (x + w <= 0) | (y + h <= 0)))
+    if off.size:
+        i, j = (int(v) for v in off[0])
+        raise GuidepipeError(
+            f"{path}: obstacle {j} of episode {int(maps['episode'].iat[i])} (row {i}), the rectangle at "
+            f"({x[i, j]:g}, {y[i, j]:g}) of size {w[i, j]:g} x {h[i, j]:g}, lies entirely off the {width:g} x "
+            f"{height:g} map of the manifest's collect_env ({len(off)} obstacle(s) in all). Write its top-left "
+            f"corner in obs_{j}_x/y, remove it (n_obstacles counts the real ones), or set collect_env.width/height "
+            f"to the map the games were played on. {REMAKE}"
         )

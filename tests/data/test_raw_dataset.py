@@ -164,6 +164,12 @@ RULES = {
          "episode 0 has no step t=2 (row 2 holds t=3; its 3 rows run from t=0 to t=3)"),
         (lambda f, m: (f, m.assign(goal_x=m.goal_x.where(m.episode == 0, 450.0))),
          "the goal centre (450, 200) of episode 1 (row 1) is off the 400 x 300 map"),
+        (lambda f, m: (f, m.assign(obs_0_x=m.obs_0_x.where(m.episode == 0, 400.0))),
+         "obstacle 0 of episode 1 (row 1), the rectangle at (400, 120) of size 40 x 30, lies entirely off "
+         "the 400 x 300 map"),
+        (lambda f, m: (f, m.assign(obs_0_y=-30.0)),
+         "obstacle 0 of episode 0 (row 0), the rectangle at (150, -30) of size 40 x 30, lies entirely off "
+         "the 400 x 300 map of the manifest's collect_env (2 obstacle(s) in all)"),
         (lambda f, m: (f.assign(reward=np.float32(0.5)), m),
          "episode 0 at t=0 (row 0; 5 row(s) in all) has reward 0.5, not -0.01"),
     ],
@@ -173,7 +179,8 @@ def test_games_that_break_the_documented_rules_are_refused_by_writer_and_reader(
 ):
     """write_raw (the writer docs/reference.md gives other tools) took these and preprocess built features
     from them: a game cut off before its end, a terminal frame with no outcome, steps not 0, 1, 2, ..., a
-    goal off the map, rewards not the manifest's weighted sum."""
+    goal or an obstacle off the map (which the importer refuses in a map file), rewards not the
+    manifest's weighted sum."""
     frames = make_frames([[(S, S), (1, S), (0, 2)], [(2, S), (S, S)]])
     manifest = {"source": "live", "config": {"collect_env": RULES}, "config_hash": "x"}
     target = tmp_path / "raw" / "ds"
@@ -187,6 +194,14 @@ def test_games_that_break_the_documented_rules_are_refused_by_writer_and_reader(
     with pytest.raises(GuidepipeError, match=re.escape(named)) as caught:
         read_raw(target)
     assert "frames.parquet" in str(caught.value) or "maps.parquet" in str(caught.value)
+
+
+def test_an_obstacle_partly_on_the_map_is_kept(tmp_path, make_frames, make_maps):
+    """Only an obstacle wholly off the map is refused: one over the border blocks the part on the map."""
+    frames = make_frames([[(S, S), (1, S)]])
+    maps = make_maps(1).assign(obs_0_x=380.0, obs_0_y=-20.0)
+    write_raw(tmp_path / "ds", frames, maps, {"source": "live", "config": {"collect_env": RULES}})
+    assert read_raw(tmp_path / "ds").maps.obs_0_x.iat[0] == 380.0
 
 
 def test_outcome_flags_follow_the_rules(make_frames):
