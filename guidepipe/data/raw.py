@@ -48,7 +48,9 @@ def content_hash(directory: Path, files: tuple[str, ...] = FILES) -> str:
 
 
 def counts(frames: pd.DataFrame) -> dict[str, int]:
-    """Episode outcomes and frame counts, as stored in the manifest and printed by ``collect``."""
+    """Episode outcomes and frame counts, as stored in the manifest and printed by ``collect``. Each game
+    has one outcome (schema.check_frames wants an end flag on its last frame), so there is no count of
+    unfinished games: older manifests' "unfinished", always 0, is read by nothing."""
     last = frames.groupby("episode", sort=True).tail(1)
     idle = (frames["robot_action"] == STAY) & (frames["human_action"] == STAY)
     return {
@@ -57,7 +59,6 @@ def counts(frames: pd.DataFrame) -> dict[str, int]:
         "success": int(last["success"].sum()),
         "human_collision": int(last["human_collision"].sum()),
         "timeout": int(last["truncated"].sum()),
-        "unfinished": int((~last["terminal"] & ~last["truncated"]).sum()),
         "idle_frames": int(idle.sum()),
         "robot_bumps": int(frames["robot_bumped"].sum()),
         "dragged": int(frames["dragged"].sum()),

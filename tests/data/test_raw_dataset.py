@@ -35,6 +35,14 @@ def test_round_trip_keeps_schema_and_counts(written):
     assert ds.maps.n_obstacles.tolist() == [1, 1]
 
 
+def test_every_game_counted_has_one_outcome(written):
+    """counts had "unfinished", games with neither end flag, always 0 since write_raw refuses such a
+    game: the outcomes alone add up to the games."""
+    n = read_raw(written[0]).manifest["counts"]
+    assert "unfinished" not in n
+    assert n["success"] + n["human_collision"] + n["timeout"] == n["episodes"] == 2
+
+
 def test_wrong_schema_version(written):
     target, _ = written
     manifest = json.loads((target / "manifest.json").read_text())
