@@ -231,11 +231,16 @@ RULES: tuple[Rule, ...] = (
         Rule(
             f"repr.{key}",
             lambda v, r: r.name != "pixel" or not v or not _features_made(r),
-            f"{off} for repr=pixel: images take no appended features (repr.route, repr.history and "
-            "repr.human_clearance are for lidar, world and egocentric)",
+            f"{off} for repr=pixel: images take no appended features (repr.route, repr.pull_safety, "
+            "repr.history and repr.human_clearance are for lidar, world and egocentric)",
             choice=True,
         )
-        for key, off in (("route", "false"), ("history", "0"), ("human_clearance", "false"))
+        for key, off in (
+            ("route", "false"),
+            ("pull_safety", "false"),
+            ("history", "0"),
+            ("human_clearance", "false"),
+        )
     ),
     at_least("repr.max_obstacles", 0, "obstacle slots of the world features", integer=True),
     at_least("repr.history", 0, "steps of the human's motion history; 0: none", integer=True),
@@ -302,8 +307,8 @@ RULES: tuple[Rule, ...] = (
     Rule(
         "pipeline.reprs",
         lambda v, cfg: "pixel" not in v or not _appended(cfg),
-        "free of pixel while the comparison's reprs append features (repr.route / repr.history / "
-        "repr.human_clearance apply to every repr of the comparison and images take none): set "
+        "free of pixel while the comparison's reprs append features (repr.route / repr.pull_safety / "
+        "repr.history / repr.human_clearance apply to every repr of the comparison and images take none): set "
         "them off, e.g. repr.route=false as experiment=representations does",
         choice=True,
     ),
@@ -347,7 +352,8 @@ def _agent_name_ok(name: str, agent: DictConfig) -> bool:
 def _appended(pipeline: DictConfig) -> bool:
     """Whether the repr section (which the comparison's reprs share) appends flat features."""
     r = OmegaConf.select(pipeline._get_root(), "repr") or {}
-    return bool(r.get("route")) or bool(r.get("human_clearance")) or int(r.get("history") or 0) > 0
+    flags = ("route", "pull_safety", "human_clearance")
+    return any(bool(r.get(key)) for key in flags) or int(r.get("history") or 0) > 0
 
 
 def check_ranges(cfg: DictConfig) -> None:

@@ -12,3 +12,4 @@ human_clearance: false  # the human's free run left/right/up/down appended (guid
 # 50.5 / 41.5 / 39.5 -> 97.5 / 86 / 75.5; default scripted data, evaluation seed: 78 / 65.5 / 50 ->
 # 98 / 92 / 72 (README). false: the paper's lidar.
 route: true
+pull_safety: false  # which leash pulls would walk the human into an obstacle, 9 flags (guidepipe/representations/pull_safety.py)

@@ -8,3 +8,4 @@ max_obstacles: 6
 history: 0  # pixel features are images: no motion history
 human_clearance: false  # images: no appended features
 route: false  # images: no appended features
+pull_safety: false  # images: no appended features

@@ -68,6 +68,9 @@ def _all_schema_defaults() -> dict[str, Any]:  # building the schema takes ~40 m
     return OmegaConf.to_container(OmegaConf.structured(GuidepipeConfig), resolve=True)
 
 
+ADDED_OFF = ("pull_safety",)
+
+
 def _used_repr_options(options: dict) -> dict:
     """The repr section with the options its representation does not read (``repr.n_rays`` of world
     features) at their schema defaults, so they address nothing: setting one made the same features
@@ -79,7 +82,9 @@ def _used_repr_options(options: dict) -> dict:
         return options
     read = {"name", *options_read(name, options)}
     defaults = schema_defaults("repr")
-    return {k: (v if k in read or k not in defaults else defaults[k]) for k, v in options.items()}
+    used = {k: (v if k in read or k not in defaults else defaults[k]) for k, v in options.items()}
+    # Switches newer than the addresses made before them address nothing while off.
+    return {k: v for k, v in used.items() if not (k in ADDED_OFF and not v)}
 
 
 def resolved_human(human: dict, step_size: float) -> dict:

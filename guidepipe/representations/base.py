@@ -19,6 +19,8 @@ from guidepipe.errors import GuidepipeError
 from guidepipe.representations.clearance import N_FEATURES as CLEARANCE_FEATURES
 from guidepipe.representations.clearance import human_clearance
 from guidepipe.representations.history import COLUMNS, FEATURES_PER_STEP, motion_features
+from guidepipe.representations.pull_safety import N_FEATURES as PULL_FEATURES
+from guidepipe.representations.pull_safety import pull_safety
 from guidepipe.representations.route import N_FEATURES as ROUTE_FEATURES
 from guidepipe.representations.route import route_hint
 
@@ -28,7 +30,7 @@ SCHEMA_VERSION = 4
 
 
 # The appended-feature options, newer than some stored metadata: missing means the default.
-OPTIONAL = ("history", "human_clearance", "route")
+OPTIONAL = ("history", "human_clearance", "route", "pull_safety")
 
 
 @dataclass(frozen=True)
@@ -45,6 +47,8 @@ class Options:
     human_clearance: bool = False
     # where the map's shortest clear path from the human leads (guidepipe.representations.route)
     route: bool = False
+    # which leash pulls would walk the human into an obstacle (guidepipe.representations.pull_safety)
+    pull_safety: bool = False
 
     @classmethod
     def from_cfg(cls, cfg_like: Any) -> Options:
@@ -139,9 +143,9 @@ class Representation:
         self.options = options
         self.geometry = geometry
         self._setup()
-        if (options.history or options.human_clearance or options.route) and len(self.frame_shape()) != 1:
+        if any(getattr(options, key) for key in OPTIONAL) and len(self.frame_shape()) != 1:
             on = [f"repr.{key}={getattr(options, key)}" for key in OPTIONAL if getattr(options, key)]
-            off = {"history": "0", "human_clearance": "false", "route": "false"}
+            off = {"history": "0", "human_clearance": "false", "route": "false", "pull_safety": "false"}
             fix = " ".join(f"repr.{key}={off[key]}" for key in OPTIONAL if getattr(options, key))
             raise GuidepipeError(
                 f"{' and '.join(on)} {'appends' if len(on) == 1 else 'append'} flat features, but "
@@ -187,6 +191,8 @@ class Representation:
         if o.route:  # the carrot is a point of the map; a player is at most a step off it
             offset = np.tile(span + reach.step, 2) / g.leash
             appended.append((-offset, offset))
+        if o.pull_safety:
+            appended.append((np.zeros(PULL_FEATURES), np.ones(PULL_FEATURES)))
         if o.history:  # the human moves one step at most
             offset = np.full(2 * o.history, reach.step / g.step_size)
             appended.append((-offset, offset))
@@ -204,7 +210,10 @@ class Representation:
         """Number of features appended to the frame's own: human clearance, route hint, motion history."""
         o = self.options
         return (
-            CLEARANCE_FEATURES * o.human_clearance + ROUTE_FEATURES * o.route + FEATURES_PER_STEP * o.history
+            CLEARANCE_FEATURES * o.human_clearance
+            + ROUTE_FEATURES * o.route
+            + PULL_FEATURES * o.pull_safety
+            + FEATURES_PER_STEP * o.history
         )
 
     @property
@@ -222,6 +231,8 @@ class Representation:
             parts.append(human_clearance(state, g.radius, g.wall_margin, g.width, g.height, o.max_range))
         if o.route:
             parts.append(route_hint(g.env_params(), state))
+        if o.pull_safety:
+            parts.append(pull_safety(g.env_params(), state))
         if o.history:
             if past is None or np.shape(past) != (state.batch_size, o.history, COLUMNS):
                 raise GuidepipeError(
@@ -258,6 +269,10 @@ class Representation:
             parts.append("human clearance LEFT, RIGHT, UP, DOWN (4, / max_range, capped at 1)")
         if o.route:
             parts.append("route hint: carrot - robot, carrot - human (4, / leash)")
+        if o.pull_safety:
+            parts.append(
+                "pull safety: safe run LEFT, RIGHT, UP, DOWN; unsafe taut leash after each move (4 + 5, 0/1)"
+            )
         if o.history:
             parts.append(
                 f"human dx, dy of each of its last {o.history} steps, newest first ({2 * o.history}, / step)"
@@ -267,7 +282,9 @@ class Representation:
     def _extra_geometry_fields(self) -> tuple[str, ...]:
         extra = ("radius", "wall_margin", "width", "height") if self.options.human_clearance else ()
         extra += ("step_size",) if self.options.history else ()
-        if self.options.route:  # the planner's lattice, discs, goal region and leash
+        if (
+            self.options.route or self.options.pull_safety
+        ):  # the planner's lattice, discs, goal region and leash
             extra += ("width", "height", "radius", "wall_margin", "step_size", "leash", "goal_radius")
         extra = tuple(dict.fromkeys(extra))
         return tuple(k for k in extra if k not in self.geometry_fields)

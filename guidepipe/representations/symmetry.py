@@ -20,7 +20,7 @@ SWAP_Y = np.array([LEFT, RIGHT, DOWN, UP, STAY])
 
 
 def lidar_symmetries(
-    n_rays: int, history: int = 0, clearance: bool = False, route: bool = False
+    n_rays: int, history: int = 0, clearance: bool = False, route: bool = False, pull_safety: bool = False
 ) -> list[Symmetry]:
     """Identity, left-right, top-bottom and both mirrors of the lidar features (3 channels + offset,
     then the human's clearance, the route hint's two offsets, ``history`` steps of the human's
@@ -37,9 +37,12 @@ def lidar_symmetries(
         ray_maps["xy"] = (n_rays // 2 + k) % n_rays
     free = 3 * n_rays + 2 + np.arange(4 if clearance else 0)  # clearance left, right, up, down
     hint = 3 * n_rays + 2 + len(free) + np.arange(0, 4 if route else 0, 2)  # x index of each route offset
-    moves = 3 * n_rays + 2 + len(free) + 2 * len(hint) + np.arange(0, 2 * history, 2)  # x index of each move
+    after_hint = 3 * n_rays + 2 + len(free) + 2 * len(hint)
+    axes = after_hint + np.arange(4 if pull_safety else 0)  # pull safety: safe run per axis ...
+    taut = after_hint + len(axes) + np.arange(5 if pull_safety else 0)  # ... unsafe leash per move
+    moves = after_hint + len(axes) + len(taut) + np.arange(0, 2 * history, 2)  # x index of each move
     vectors = np.concatenate([[3 * n_rays], hint, moves])  # x index of every 2-D offset
-    size = 3 * n_rays + 2 + len(free) + 2 * len(hint) + 2 * history
+    size = after_hint + len(axes) + len(taut) + 2 * history
     out = []
     for name, rays in ray_maps.items():
         index = np.concatenate([rays + c * n_rays for c in range(3)] + [np.arange(3 * n_rays, size)])
@@ -53,6 +56,9 @@ def lidar_symmetries(
             actions = SWAP_Y[actions]
         if len(free):  # a mirror swaps the clearance of the directions it swaps, like the actions
             index[free] = free[0] + actions[:4]
+        if len(axes):  # and the pull flags, per axis and per move
+            index[axes] = axes[0] + actions[:4]
+            index[taut] = taut[0] + actions
         out.append((index, sign, actions))
     return out
 
@@ -66,5 +72,6 @@ def symmetries(meta: dict) -> list[Symmetry] | None:
             int(options.get("history", 0)),
             bool(options.get("human_clearance", False)),
             bool(options.get("route", False)),
+            bool(options.get("pull_safety", False)),
         )
     return None

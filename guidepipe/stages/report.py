@@ -96,6 +96,7 @@ def repr_label(representation: dict) -> str:
         label
         for label, on in (
             ("route", options.get("route")),
+            ("pulls", options.get("pull_safety")),
             (f"history{options.get('history')}", options.get("history")),
             ("clearance", options.get("human_clearance")),
         )

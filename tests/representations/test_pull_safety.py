@@ -1,0 +1,80 @@
+"""Pull safety: which human runs along an axis are clear, and which robot moves leave a taut leash along
+an unsafe one; a pure function of the state, mirrored like the actions."""
+
+import numpy as np
+import pytest
+from test_symmetry import _mirror
+
+from guidepipe.config import ReprConfig
+from guidepipe.env.params import DOWN, LEFT, RIGHT, STAY, UP, EnvParams
+from guidepipe.representations import build, pull_safety, states_from_arrays
+from guidepipe.representations.sampling import random_states
+from guidepipe.representations.symmetry import symmetries
+
+PARAMS = EnvParams(goal_radius=12.5)
+
+
+def _state(robot, human, goal, obstacles=()):
+    rects = np.array([list(obstacles) or [[0.0, 0.0, 0.0, 0.0]]], dtype=float)
+    mask = np.array([[bool(obstacles)] * rects.shape[1]])
+    return states_from_arrays(
+        np.array([robot], float), np.array([human], float), np.array([goal], float), rects, mask
+    )
+
+
+def test_on_an_open_map_only_the_runs_toward_the_goal_are_safe():
+    safe = pull_safety.safe_axes(PARAMS, _state((130, 150), (100, 150), (300, 250)))[0]
+    assert safe[RIGHT] and safe[DOWN] and not safe[LEFT] and not safe[UP]
+
+
+def test_a_run_into_an_obstacle_is_unsafe_and_so_is_a_move_that_pulls_the_human_into_it():
+    # The goal lies right, behind an obstacle whose left face is 8 units right of the human's disc.
+    block = (100.0 + PARAMS.radius + 8.0, 100.0, 40.0, 100.0)
+    state = _state((100.0 + PARAMS.leash - 1.0, 150.0), (100.0, 150.0), (300.0, 150.0), [block])
+    features = pull_safety.pull_safety(PARAMS, state)[0]
+    safe, unsafe_move = features[:4], features[4:]
+    assert safe[RIGHT] == 0.0  # 4 steps of 2 units reach the face (and the 1-unit margin)
+    assert unsafe_move[RIGHT] == 1.0  # one step right makes the leash taut toward the obstacle
+    assert unsafe_move[LEFT] == 0.0  # a step back leaves it slack
+    assert unsafe_move[STAY] == 0.0  # 1 unit short of taut
+
+
+def test_a_move_that_leaves_the_leash_taut_along_a_safe_axis_is_not_flagged():
+    state = _state((100.0 + PARAMS.leash - 1.0, 150.0), (100.0, 150.0), (300.0, 150.0))
+    features = pull_safety.pull_safety(PARAMS, state)[0]
+    assert features[RIGHT] == 1.0 and features[4 + RIGHT] == 0.0
+    assert features[4 + UP] == 0.0 and features[4 + DOWN] == 0.0  # still slack after a sideways step
+
+
+def test_lidar_with_pull_safety_appends_nine_flags_after_the_route_hint():
+    rep = build(ReprConfig(name="lidar", route=True, pull_safety=True), PARAMS)
+    plain = build(ReprConfig(name="lidar", route=True), PARAMS)
+    states = random_states(PARAMS, 30, n_obstacles=3, seed=7)
+    feats = rep(states)
+    assert rep.shape == (plain.shape[0] + pull_safety.N_FEATURES,) == feats.shape[1:]
+    np.testing.assert_array_equal(feats[:, : plain.shape[0]], plain(states))
+    np.testing.assert_array_equal(feats[:, plain.shape[0] :], pull_safety.pull_safety(PARAMS, states))
+    low, high = rep.bounds()
+    assert np.all(feats >= low) and np.all(feats <= high)
+    assert "pull safety" in rep.meta()["layout"]
+
+
+@pytest.mark.parametrize(("which", "flip_x", "flip_y"), [(1, False, True), (2, True, False), (3, True, True)])
+def test_mirrored_pull_flags_match_the_mirrored_scene(which, flip_x, flip_y):
+    rep = build(ReprConfig(name="lidar", route=True, pull_safety=True, history=1), PARAMS)
+    states = random_states(PARAMS, 200, n_obstacles=3, seed=6)
+    index, sign, _ = symmetries(rep.meta())[which]
+    past = np.zeros((200, 1, 4))
+    mirrored = rep(states, past)[:, index] * sign
+    direct = rep(_mirror(states, flip_x, flip_y), past)
+    block = slice(-2 - pull_safety.N_FEATURES, -2)  # the flags sit before the history's dx, dy
+    # The route field breaks equal-cost ties one way, so a mirror can differ where a run's end is a tie.
+    same = np.all(mirrored[:, block] == direct[:, block], axis=1)
+    assert same.mean() > 0.98
+
+
+def test_pixel_refuses_pull_safety():
+    from guidepipe.errors import GuidepipeError
+
+    with pytest.raises(GuidepipeError, match="pull_safety"):
+        build(ReprConfig(name="pixel", pull_safety=True), PARAMS)
