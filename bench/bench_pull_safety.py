@@ -1,0 +1,45 @@
+"""Pull-safety throughput: states/s of ``repr.pull_safety``'s 9 flags on one core, fields already planned.
+
+The flags are computed for every state an agent trained with them plays, and for every simulated
+state of its lookahead (``NAME+plan``). Run alone with ``python bench/bench_pull_safety.py`` or
+through ``bench/run.py``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from guidepipe.env.core import reset
+from guidepipe.env.maps import sample_maps
+from guidepipe.env.params import EnvParams
+from guidepipe.representations import pull_safety, route
+
+
+def bench_pull_safety(maps: int = 200, copies: int = 20, repeats: int = 5) -> dict:
+    """Best and median states/s over ``repeats`` passes: ``copies`` states per one-obstacle map, both
+    players spread over the map (new spots each pass)."""
+    params = EnvParams()  # the evaluation's maps
+    suite = sample_maps(params, maps, seed=0, n_obstacles=1)
+    rows = np.repeat(np.arange(maps), copies)
+    state = reset(suite.start[rows], suite.goal[rows], suite.obstacles[rows], suite.obstacle_mask[rows])
+    route.fields_for(params, state)  # plans every map once (cached after), as the route hint's bench does
+    rng = np.random.default_rng(0)
+    rates = []
+    for _ in range(repeats):
+        state.human[:] = rng.uniform([0.0, 0.0], [params.width, params.height], (len(rows), 2))
+        state.robot[:] = state.human + rng.uniform(-params.leash, params.leash, (len(rows), 2))
+        start = time.perf_counter()
+        pull_safety.pull_safety(params, state)
+        rates.append(len(rows) / (time.perf_counter() - start))
+    rates.sort()
+    best, median = rates[-1], rates[len(rates) // 2]
+    print(
+        f"pull safety: {best:,.0f} states/s best, {median:,.0f} median ({len(rows)} states on {maps} one-obstacle maps)"
+    )
+    return {"pull_safety_states_per_s": round(best), "pull_safety_states_per_s_median": round(median)}
+
+
+if __name__ == "__main__":
+    bench_pull_safety()
