@@ -4,6 +4,7 @@
 experiment_name: representations
 repr:
   route: false  # the paper's representations, without the route hint (the reprs share these keys)
+  pull_safety: false  # nor the pull flags
 pipeline:
   models: [bc]
   reprs: [world, egocentric, pixel, lidar]
