@@ -130,9 +130,7 @@ class ReprConfig:
     history: int = 0  # steps of motion history in the features (lidar, world, egocentric; 0: one frame)
     human_clearance: bool = False  # the human's free run along each axis appended (lidar, world, egocentric)
     route: bool = False  # where the map's shortest clear path from the human leads (representations/route.py)
-    pull_safety: bool = (
-        False  # which leash pulls would walk the human into an obstacle (representations/pull_safety.py)
-    )
+    pull_safety: bool = False  # which leash pulls are safe for the human (representations/pull_safety.py)
 
 
 @dataclass

@@ -309,7 +309,7 @@ RULES: tuple[Rule, ...] = (
         lambda v, cfg: "pixel" not in v or not _appended(cfg),
         "free of pixel while the comparison's reprs append features (repr.route / repr.pull_safety / "
         "repr.history / repr.human_clearance apply to every repr of the comparison and images take none): set "
-        "them off, e.g. repr.route=false as experiment=representations does",
+        "them off, e.g. repr.route=false repr.pull_safety=false as experiment=representations does",
         choice=True,
     ),
     at_least("evaluate.games", 1, "games per suite", integer=True),

@@ -96,8 +96,9 @@ def test_the_typed_schema_defaults_are_the_configs_defaults():
     composed = _flat(OmegaConf.to_container(compose_stage("all", []), resolve=True), "")
     schema = _flat(OmegaConf.to_container(OmegaConf.structured(GuidepipeConfig), resolve=False), "")
     differ = {k for k in composed.keys() | schema.keys() if composed.get(k, "-") != schema.get(k, "-")}
-    # the stage is the command's; the route hint is conf/repr/lidar.yaml's, off for the other reprs
-    assert differ == {"stage", "repr.route"}
+    # the stage is the command's; the route hint and the pull flags are conf/repr/lidar.yaml's, off
+    # for the other reprs
+    assert differ == {"stage", "repr.route", "repr.pull_safety"}
 
 
 def test_hydra_alone_composes_the_configs_without_importing_guidepipe(tmp_path):

@@ -98,7 +98,8 @@ def test_guidepipe_all_runs_end_to_end_and_reuses_its_outputs(tmp_path):
 def test_representation_comparisons_add_up_on_the_same_data(tmp_path):
     base = (
         "all", "experiment=smoke", f"paths.root={tmp_path}", "collect.games=6", "evaluate.games=6",
-        "evaluate.suites=[0]", "pipeline.models=[bc]", "repr.route=false", "train.epochs=1",
+        "evaluate.suites=[0]", "pipeline.models=[bc]", "repr.route=false", "repr.pull_safety=false",
+        "train.epochs=1",
     )  # fmt: skip
     path = tmp_path / "outputs" / "experiments" / "representations.json"
     for reprs in ("[world]", "[egocentric]"):

@@ -196,8 +196,12 @@ def test_keys_no_stage_reads_are_refused_with_the_nearest_real_key(override, nam
     [
         (["repr=pixel", "repr.pixel_width=16"], "repr.pixel_width=16"),  # preprocess passed, train crashed
         (["repr=pixel", "repr.pixel_height=1"], "repr.pixel_height=1"),
-        (["pipeline.reprs=[pixel]", "repr.route=false", "repr.pixel_width=10"], "repr.pixel_width=10"),
+        (
+            ["pipeline.reprs=[pixel]", "repr.route=false", "repr.pull_safety=false", "repr.pixel_width=10"],
+            "repr.pixel_width=10",
+        ),
         (["repr=pixel", "repr.route=true"], "repr.route=True"),  # refused at run time before, exit 1
+        (["repr=pixel", "repr.pull_safety=true"], "repr.pull_safety=True"),
         (["repr=pixel", "repr.history=2"], "repr.history=2"),
         (["repr=pixel", "repr.human_clearance=true"], "repr.human_clearance=True"),
     ],
@@ -235,7 +239,7 @@ def test_comparison_names_the_representations_the_package_has():
     from guidepipe.validation import REPRS
 
     assert REPRS == NAMES
-    cfg = compose("all", ["pipeline.reprs=[pixel]", "repr.route=false"])
+    cfg = compose("all", ["pipeline.reprs=[pixel]", "repr.route=false", "repr.pull_safety=false"])
     assert list(cfg.pipeline.reprs) == ["pixel"]
 
 

@@ -11,7 +11,7 @@ Observations come from ``guidepipe.representations.build`` (any ``repr`` name: w
 pixel, lidar), the same code that makes the training features; ``history=k`` adds the human's
 last k moves (``repr.history``), remembered by the env across steps; ``repr_options`` sets the other
 ``repr.*`` options (``{"route": False, "n_rays": 90}``) over those of ``conf/repr/<name>.yaml``, so
-``repr="lidar"`` is the pipeline's lidar, route hint included. ``checkpoint=path/to/best.pt`` gives exactly
+``repr="lidar"`` is the pipeline's lidar, route hint and pull flags included. ``checkpoint=path/to/best.pt`` gives exactly
 the features that checkpoint was trained on (its representation, options and training goal radius),
 so a trained policy can be played in the env; ``dataset=data/processed/<dir>`` likewise gives that
 processed dataset's features (for a policy trained on its obs.npy by other code). The observation Box is the features' range over the
@@ -41,7 +41,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     "recordings": {"goal_radius": 12.5, "n_obstacles": 6},
 }
 # What conf/repr/*.yaml set beyond guidepipe.representations.base.Options' defaults (the same test checks).
-REPR_PRESETS: dict[str, dict[str, Any]] = {"lidar": {"route": True}}
+REPR_PRESETS: dict[str, dict[str, Any]] = {"lidar": {"route": True, "pull_safety": True}}
 INFO_KEYS = ("success", "human_collision", "robot_bumped", "dragged", "human_held")
 
 

@@ -207,7 +207,8 @@ class Representation:
 
     @property
     def extras(self) -> int:
-        """Number of features appended to the frame's own: human clearance, route hint, motion history."""
+        """Number of features appended to the frame's own: human clearance, route hint, pull flags,
+        motion history."""
         o = self.options
         return (
             CLEARANCE_FEATURES * o.human_clearance
@@ -282,9 +283,7 @@ class Representation:
     def _extra_geometry_fields(self) -> tuple[str, ...]:
         extra = ("radius", "wall_margin", "width", "height") if self.options.human_clearance else ()
         extra += ("step_size",) if self.options.history else ()
-        if (
-            self.options.route or self.options.pull_safety
-        ):  # the planner's lattice, discs, goal region and leash
+        if self.options.route or self.options.pull_safety:  # the planner's lattice, discs, goal, leash
             extra += ("width", "height", "radius", "wall_margin", "step_size", "leash", "goal_radius")
         extra = tuple(dict.fromkeys(extra))
         return tuple(k for k in extra if k not in self.geometry_fields)

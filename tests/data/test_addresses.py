@@ -40,7 +40,7 @@ def test_a_setting_the_features_do_not_read_keeps_their_address(compose_cfg, bas
         (("repr=world",), "repr.max_obstacles=8"),
         (("repr=pixel",), "repr.pixel_width=50"),
         (("repr=world",), "repr.route=true"),  # appended features, for every representation but pixel
-        ((), "repr.pull_safety=true"),
+        ((), "repr.pull_safety=false"),  # on by default for lidar
         (("repr=world", "repr.human_clearance=true"), "repr.max_range=50"),  # the clearance's reach
         (("repr=egocentric", "repr.human_clearance=true"), "repr.max_range=50"),
         ((), "human@collect_human=noisy"),  # scripted games: the human plays in them
@@ -55,8 +55,6 @@ def test_a_setting_the_features_read_moves_their_address(compose_cfg, base, read
 def test_a_switch_added_after_the_addresses_were_made_addresses_nothing_while_off(compose_cfg):
     """Data and models made before ``repr.pull_safety`` existed keep their names: off, it is left out of
     the hashed repr section, not written there as false."""
-    cfg = compose_cfg(stage="train")
-    assert "pull_safety" not in keys.sections(cfg, ("repr",))["repr"]
-    assert keys.sections(compose_cfg("repr.pull_safety=true", stage="train"), ("repr",))["repr"][
-        "pull_safety"
-    ]
+    off = compose_cfg("repr.pull_safety=false", stage="train")
+    assert "pull_safety" not in keys.sections(off, ("repr",))["repr"]
+    assert keys.sections(compose_cfg(stage="train"), ("repr",))["repr"]["pull_safety"] is True

@@ -79,7 +79,7 @@ def test_presets_mirror_conf_env(name):
 @pytest.mark.parametrize("name", NAMES)
 def test_repr_presets_in_code_mirror_conf_repr(name, monkeypatch, tmp_path):
     """Without conf/ beside the package (a wheel install) repr="lidar" lost its route hint: 1082
-    features, not the 1086 the pipeline's checkpoints take."""
+    features, not the 1095 the pipeline's checkpoints take."""
     from guidepipe.env.gym import _preset_options
     from guidepipe.representations.base import Options
 
@@ -89,7 +89,7 @@ def test_repr_presets_in_code_mirror_conf_repr(name, monkeypatch, tmp_path):
     monkeypatch.setenv("GUIDEPIPE_CONF", str(tmp_path / "no-conf"))
     assert _preset_options(name) == from_conf
     if name == "lidar":
-        assert GuideLeashEnv(repr="lidar").observation_space.shape == (1086,)
+        assert GuideLeashEnv(repr="lidar").observation_space.shape == (1095,)
 
 
 @pytest.mark.parametrize(
@@ -316,7 +316,7 @@ def test_history_observation_shows_the_humans_last_move():
 
 def test_repr_options_reach_the_features_and_unknown_ones_are_refused():
     env = GuideLeashEnv(repr="lidar", env="recordings", repr_options={"route": True, "n_rays": 90})
-    assert env.observation_space.shape == (3 * 90 + 2 + 4,)  # rays, goal offset, route hint
+    assert env.observation_space.shape == (3 * 90 + 2 + 4 + 9,)  # rays, goal offset, route hint, pull flags
     obs, _ = env.reset(seed=3)
     assert env.observation_space.contains(obs)
     with pytest.raises(ConfigError, match="n_ray"):
@@ -339,9 +339,9 @@ def test_a_named_representation_has_the_pipelines_default_options():
     cfg = compose("evaluate", [])
     pipeline = build(cfg.repr, GuideLeashEnv(repr="lidar").params)
     env = GuideLeashEnv(repr="lidar")
-    assert env.observation_space.shape == pipeline.shape == (1086,)
+    assert env.observation_space.shape == pipeline.shape == (1095,)
     assert env.representation.meta() == pipeline.meta()
-    paper = GuideLeashEnv(repr="lidar", repr_options={"route": False})
+    paper = GuideLeashEnv(repr="lidar", repr_options={"route": False, "pull_safety": False})
     assert paper.observation_space.shape == (1082,)  # the paper's lidar, asked for by name
 
 
@@ -393,14 +393,14 @@ def test_make_vec_gives_the_batched_vector_env():
     envs = _vector(6, repr="lidar", env="recordings")
     assert isinstance(envs, GuideLeashVectorEnv)
     assert isinstance(gymnasium.make_vec(ENV_ID, num_envs=2), GuideLeashVectorEnv)  # the default mode
-    assert envs.observation_space.shape == (6, 1086) and envs.action_space.shape == (
+    assert envs.observation_space.shape == (6, 1095) and envs.action_space.shape == (
         6,
     )  # with the route hint
     obs, info = envs.reset(seed=0)
     assert envs.observation_space.contains(obs) and info["t"].tolist() == [0] * 6
     assert len({tuple(goal) for goal in envs.state.goal}) == 6  # six different maps
     obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
-    assert obs.shape == (6, 1086) and reward.shape == terminated.shape == truncated.shape == (6,)
+    assert obs.shape == (6, 1095) and reward.shape == terminated.shape == truncated.shape == (6,)
     assert info["t"].tolist() == [1] * 6 and info["success"].dtype == bool and info["_success"].shape == (6,)
     with pytest.raises(ValueError, match="6 values"):
         envs.step(np.zeros(5, dtype=int))
