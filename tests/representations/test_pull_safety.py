@@ -3,23 +3,16 @@ an unsafe one; a pure function of the state, mirrored like the actions."""
 
 import numpy as np
 import pytest
+from test_route import _state
 from test_symmetry import _mirror
 
 from guidepipe.config import ReprConfig
 from guidepipe.env.params import DOWN, LEFT, RIGHT, STAY, UP, EnvParams
-from guidepipe.representations import build, pull_safety, states_from_arrays
+from guidepipe.representations import build, pull_safety
 from guidepipe.representations.sampling import random_states
 from guidepipe.representations.symmetry import symmetries
 
 PARAMS = EnvParams(goal_radius=12.5)
-
-
-def _state(robot, human, goal, obstacles=()):
-    rects = np.array([list(obstacles) or [[0.0, 0.0, 0.0, 0.0]]], dtype=float)
-    mask = np.array([[bool(obstacles)] * rects.shape[1]])
-    return states_from_arrays(
-        np.array([robot], float), np.array([human], float), np.array([goal], float), rects, mask
-    )
 
 
 def test_on_an_open_map_only_the_runs_toward_the_goal_are_safe():
