@@ -50,7 +50,7 @@ def sections(cfg: DictConfig, names: tuple[str, ...]) -> dict[str, Any]:
     if "collect_human" in out:  # the human of the collected games plays on collect_env
         out["collect_human"] = resolved_human(out["collect_human"], cfg.collect_env.step_size)
     if "repr" in out:
-        out["repr"] = _used_repr_options(out["repr"])
+        out["repr"] = used_repr_options(out["repr"])
     if "collect_env" in out:  # read by no stage that makes data: scripted games end at collect.max_steps
         out["collect_env"]["max_steps"] = schema_defaults("collect_env")["max_steps"]
     return {HASHED_NAME.get(name, name): value for name, value in out.items()}
@@ -71,7 +71,7 @@ def _all_schema_defaults() -> dict[str, Any]:  # building the schema takes ~40 m
 ADDED_OFF = ("pull_safety",)
 
 
-def _used_repr_options(options: dict) -> dict:
+def used_repr_options(options: dict) -> dict:
     """The repr section with the options its representation does not read (``repr.n_rays`` of world
     features) at their schema defaults, so they address nothing: setting one made the same features
     and models again under new names. Defaults, not dropped, so addresses made before stay as they were."""

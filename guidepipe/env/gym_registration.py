@@ -9,6 +9,7 @@ run and then registers. gymnasium 1.x has no plugin entry points that would do t
 from __future__ import annotations
 
 import sys
+import warnings
 
 ENV_ID = "guidepipe/GuideLeash-v0"
 
@@ -24,6 +25,29 @@ def register(gymnasium) -> None:
         )
 
 
+class _RegisteringLoader:
+    """gymnasium's own loader, which registers ``ENV_ID`` once gymnasium's import has run. A wrapper,
+    not a patch: a loader may serve other modules too (a frozen or zip importer)."""
+
+    def __init__(self, loader, finder: RegisterOnImport) -> None:
+        self._loader, self._finder = loader, finder
+
+    def __getattr__(self, name: str):
+        return getattr(self._loader, name)
+
+    def create_module(self, spec):
+        return self._loader.create_module(spec)
+
+    def exec_module(self, module) -> None:
+        self._loader.exec_module(module)
+        try:
+            register(module)
+        except Exception as error:  # never fail gymnasium's import over our registration
+            warnings.warn(f"guidepipe could not register {ENV_ID} with gymnasium: {error}", stacklevel=2)
+        if self._finder in sys.meta_path:
+            sys.meta_path.remove(self._finder)
+
+
 class RegisterOnImport:
     """A meta-path finder for gymnasium alone: the other finders find it, and its loader registers
     ``ENV_ID`` once gymnasium's import has run. It stays until then (an import cut short by Ctrl-C
@@ -32,19 +56,15 @@ class RegisterOnImport:
     def find_spec(self, name, path=None, target=None):
         if name != "gymnasium":
             return None
-        spec = next(
-            filter(None, (f.find_spec(name, path, target) for f in sys.meta_path if f is not self)), None
-        )
-        if spec is not None and spec.loader is not None and hasattr(spec.loader, "exec_module"):
-            run_import = spec.loader.exec_module  # the loader is this spec's own
-
-            def import_then_register(module) -> None:
-                run_import(module)
-                register(module)
-                if self in sys.meta_path:
-                    sys.meta_path.remove(self)
-
-            spec.loader.exec_module = import_then_register
+        for finder in sys.meta_path:
+            find = getattr(finder, "find_spec", None)  # finders with only find_module have none
+            spec = None if finder is self or find is None else find(name, path, target)
+            if spec is not None:
+                break
+        else:
+            return None
+        if spec.loader is not None and hasattr(spec.loader, "exec_module"):
+            spec.loader = _RegisteringLoader(spec.loader, self)
         return spec
 
 

@@ -137,6 +137,7 @@ def _note_missing(cfg: DictConfig, name: str, base: str, seeds: list[int | None]
                 f"simulator), so not reused: {'; '.join(older)}; name it with +agent.checkpoints.{base}=PATH "
                 "to play it anyway."
             )
+        elsewhere += _without_pull_flags(cfg, base)
         path = checkpoint_for(cfg, base)
         if (
             path is not None and (path.parent / "last.pt").is_file()
@@ -155,6 +156,22 @@ def _note_missing(cfg: DictConfig, name: str, base: str, seeds: list[int | None]
     print(
         f"note: no checkpoint for agent '{name}' with train.seed {listed} (evaluate.train_seeds) on "
         f"this dataset with these settings; those seeds are skipped (train them with: {shlex.join(command)})."
+    )
+
+
+def _without_pull_flags(cfg: DictConfig, base: str) -> str:
+    """A pointer to the agent's model without the pull flags, where there is one: models trained before
+    they became lidar's default (session 22) sit at the address with ``repr.pull_safety=false``."""
+    if not OmegaConf.select(cfg, "repr.pull_safety", default=False) or base in cfg.agent.checkpoints:
+        return ""
+    off = cfg.copy()
+    off.repr.pull_safety = False
+    path = checkpoint_for(off, base)
+    if path is None or not path.is_file():
+        return ""
+    return (
+        f" A model without the pull flags (lidar's default before session 22) is trained: {path}; add "
+        "repr.pull_safety=false to this command to evaluate it."
     )
 
 

@@ -53,6 +53,43 @@ def test_import_guidepipe_registers_the_env_without_importing_gymnasium(imports)
     assert made == "GuideLeashEnv"
 
 
+LEGACY_FINDER = """
+class Legacy:  # a finder of the old protocol (find_module only), which Python 3.11 still accepts
+    def find_module(self, name, path=None):
+        return None
+sys.meta_path.insert(0, Legacy())
+"""
+FAILING_REGISTER = """
+import guidepipe.env.gym_registration as registration
+def broken(gymnasium):
+    raise RuntimeError("no registry today")
+registration.register = broken
+"""
+
+
+@pytest.mark.parametrize(
+    ("setup", "made"), [(LEGACY_FINDER, "GuideLeashEnv"), (FAILING_REGISTER, "not registered")]
+)
+def test_the_registering_import_hook_never_breaks_importing_gymnasium(setup, made):
+    """The hook asked every finder for find_spec (an old-protocol finder has none: AttributeError), and a
+    failing registration failed gymnasium's own import."""
+    import subprocess
+    import sys
+
+    script = (
+        f"import sys\nimport guidepipe\n{setup}\nimport gymnasium, gymnasium.spaces\n"
+        "try:\n"
+        f"    print(type(gymnasium.make({ENV_ID!r}).unwrapped).__name__)\n"
+        "except gymnasium.error.Error:\n"
+        "    print('not registered')\n"
+    )
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == made
+    if setup is FAILING_REGISTER:
+        assert "could not register guidepipe/GuideLeash-v0 with gymnasium: no registry today" in result.stderr
+
+
 def test_make_gives_the_registered_env():
     env = gymnasium.make(ENV_ID)
     assert isinstance(env.unwrapped, GuideLeashEnv)

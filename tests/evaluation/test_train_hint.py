@@ -160,3 +160,29 @@ def test_a_model_of_the_same_settings_under_another_address_is_named_as_an_earli
         f"by an earlier guidepipe version (older features or simulator), so not reused: {moved / 'best.pt'}"
         in out
     )
+
+
+def test_a_model_trained_without_the_pull_flags_is_named_when_the_default_has_them(tmp_path, capsys):
+    """Lidar's default gained the pull flags in session 22, which moved every lidar model's address:
+    the note on a missing agent said only "train it with", though the user's model was one option away."""
+    from algos.algos_data import write_processed_like
+
+    from guidepipe.config import env_params
+    from guidepipe.evaluation.agents import build_agents
+    from guidepipe.stages import train
+    from guidepipe.tracking import NullTracker
+
+    common = [f"paths.root={tmp_path}", "train.batch_size=64", "train.progress=false", "model.hidden=[16]"]
+    common += ["train.epochs=1"]
+    trained = compose("train", [*common, "model=bc", "repr.pull_safety=false"])
+    write_processed_like(trained)
+    train.run(trained, NullTracker())
+    cfg = compose("evaluate", [*common, "agent.agents=[baseline,bc]"])
+    assert list(build_agents(cfg, env_params(cfg.env, cfg.human))) == ["baseline"]
+    out = capsys.readouterr().out
+    best = train.checkpoint_dir(trained) / "best.pt"
+    assert f"A model without the pull flags (lidar's default before session 22) is trained: {best}" in out
+    assert "add repr.pull_safety=false to this command" in out
+    off = compose("evaluate", [*common, "agent.agents=[baseline,bc]", "repr.pull_safety=false"])
+    assert list(build_agents(off, env_params(off.env, off.human))) == ["baseline", "bc"]
+    assert "pull flags" not in capsys.readouterr().out

@@ -652,3 +652,16 @@ def test_a_checkpoint_retrained_since_the_evaluation_shows_no_curve(
     md = (tmp_path / "outputs" / "report" / "report.md").read_text()
     assert "| afbc-w256-lidar-bbb | d-1 | lidar | exp | 256 | ? | 1 | 61.0 | 60.0 |" in md
     assert "note:" not in capsys.readouterr().out
+
+
+def test_a_seed_trained_before_the_pull_flags_existed_is_a_seed_of_the_same_agent():
+    """A checkpoint from before session 22 has no repr.pull_safety; one trained since with the flags off
+    has false, at the same address: the report drew them as two agents."""
+    from guidepipe.stages.report import _settings_but_seed
+
+    def config(seed, **extra):
+        lidar = {"name": "lidar", "n_rays": 360, "route": True, **extra}
+        return {"repr": lidar, "model": {"beta": 1.0}, "train": {"seed": seed}}
+
+    assert _settings_but_seed(config(0)) == _settings_but_seed(config(1, pull_safety=False))
+    assert _settings_but_seed(config(0)) != _settings_but_seed(config(1, pull_safety=True))

@@ -63,7 +63,7 @@ def test_mirrored_pull_flags_match_the_mirrored_scene(which, flip_x, flip_y):
     block = slice(-2 - pull_safety.N_FEATURES, -2)  # the flags sit before the history's dx, dy
     # The route field breaks equal-cost ties one way, so a mirror can differ where a run's end is a tie.
     same = np.all(mirrored[:, block] == direct[:, block], axis=1)
-    assert same.mean() > 0.98
+    assert same.mean() > 0.995  # 0.9975-1.0 on these states: ties in the route field
 
 
 def test_pixel_refuses_pull_safety():
