@@ -162,7 +162,7 @@ def _dataset_representation(dataset, params: EnvParams):
 
 
 def _preset_options(name: str) -> dict:
-    """The options ``conf/repr/<name>.yaml`` sets (lidar: the route hint on), so ``repr="lidar"`` gives
+    """The options ``conf/repr/<name>.yaml`` sets (lidar: the route hint and the pull flags on), so ``repr="lidar"`` gives
     the pipeline's lidar features; ``REPR_PRESETS`` when conf/ is not beside the package (a wheel
     install), which gave the paper's lidar without the hint, 4 features fewer than checkpoints expect."""
     from omegaconf import OmegaConf
