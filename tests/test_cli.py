@@ -479,6 +479,9 @@ SIGINT_ON_IMPORT = """
 import os, runpy, signal, sys
 
 MODULE = sys.argv[1]
+# As at a terminal: a job started in the background by a non-interactive shell (CI, nohup ... &)
+# inherits SIGINT ignored, and Python then keeps it ignored.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 
 class SigintOnImport:
     def find_spec(self, name, path=None, target=None):
