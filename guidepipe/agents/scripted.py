@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from guidepipe.env import geometry, planning
+from guidepipe.env import planning
 from guidepipe.env.core import blocked, step_with_human
 from guidepipe.env.human import leash_move, toward
 from guidepipe.env.params import DIRECTIONS, N_ACTIONS, STAY, EnvParams, State
@@ -110,21 +110,9 @@ class ScriptedGuide:
         A pull along an axis makes the human walk 1 + follow_steps steps that way; it is acceptable
         when that whole run keeps ``run_margin`` from obstacles and ends closer to the goal.
         """
-        p = self.params
-        run = p.human.follow_steps + 1
-        here = self.fields.distance(human)
-        gain = np.full((human.shape[0], N_ACTIONS - 1), -np.inf)
-        for a in range(N_ACTIONS - 1):
-            ok = np.ones(human.shape[0], dtype=bool)
-            for k in range(1, run + 1):
-                pos = human + k * p.step_size * DIRECTIONS[a]
-                ok &= ~geometry.disc_hits_rects(
-                    pos, p.radius + self.run_margin, state.obstacles, state.obstacle_mask
-                )
-                ok &= ~geometry.disc_outside_map(pos, p.wall_margin, p.width, p.height)
-            there = self.fields.distance(human + run * p.step_size * DIRECTIONS[a])
-            with np.errstate(invalid="ignore"):  # inf - inf where the human is off the field
-                gain[:, a] = np.where(ok & np.isfinite(there), here - there, -np.inf)
+        gain = planning.follow_run_gains(
+            self.params, self.fields, human, state.obstacles, state.obstacle_mask, self.run_margin
+        )
         acceptable = gain > 0
         best = np.where(acceptable.any(axis=1), np.argmax(gain, axis=1), STAY)
         return acceptable, best

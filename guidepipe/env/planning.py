@@ -24,7 +24,7 @@ from scipy.sparse import csgraph
 from guidepipe.env import geometry
 from guidepipe.env.lattice_graph import grid_graph, pull_feasible
 from guidepipe.env.maps import free_lattice, lattice
-from guidepipe.env.params import EnvParams
+from guidepipe.env.params import DIRECTIONS, N_ACTIONS, EnvParams
 
 # Cost multiplier at the obstacle face (depth 1 into the clearance band); 1 outside the band.
 ZONE_WEIGHT = 4.0
@@ -245,3 +245,29 @@ def carrot(
     last_seen = m - 1 - np.argmax(seen[:, ::-1], axis=1)
     k = np.minimum(first_far, last_seen)
     return path[np.arange(n), k]
+
+
+def follow_run_gains(
+    params: EnvParams,
+    fields: FieldBatch,
+    human: np.ndarray,
+    obstacles: np.ndarray,
+    obstacle_mask: np.ndarray,
+    run_margin: float,
+) -> np.ndarray:
+    """(B,4) how much closer to the goal on ``fields`` a pull along each axis brings the human (its
+    run of ``1 + follow_steps`` steps), -inf where the run comes within ``run_margin`` of an obstacle,
+    leaves the map or ends off the field: the scripted expert's pull checks and the pull flags."""
+    run = params.human.follow_steps + 1
+    here = fields.distance(human)
+    gain = np.full((human.shape[0], N_ACTIONS - 1), -np.inf)
+    for a in range(N_ACTIONS - 1):
+        ok = np.ones(human.shape[0], dtype=bool)
+        for k in range(1, run + 1):
+            pos = human + k * params.step_size * DIRECTIONS[a]
+            ok &= ~geometry.disc_hits_rects(pos, params.radius + run_margin, obstacles, obstacle_mask)
+            ok &= ~geometry.disc_outside_map(pos, params.wall_margin, params.width, params.height)
+        there = fields.distance(human + run * params.step_size * DIRECTIONS[a])
+        with np.errstate(invalid="ignore"):  # inf - inf where the human is off the field
+            gain[:, a] = np.where(ok & np.isfinite(there), here - there, -np.inf)
+    return gain

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from guidepipe.env import geometry
+from guidepipe.env import planning
 from guidepipe.env.human import toward
 from guidepipe.env.params import DIRECTIONS, N_ACTIONS, STAY, EnvParams, State
 from guidepipe.representations.route import fields_for
@@ -32,23 +32,15 @@ RUN_MARGIN = 1.0  # the scripted expert's run_margin
 
 def safe_axes(params: EnvParams, state: State) -> np.ndarray:
     """(B, 4) bool: a run of ``1 + follow_steps`` human steps along each axis is clear and progresses."""
-    human = np.asarray(state.human, dtype=np.float64)
-    rects = np.asarray(state.obstacles, dtype=np.float64)
-    mask = np.asarray(state.obstacle_mask, dtype=bool)
-    fields = fields_for(params, state)
-    run = params.human.follow_steps + 1
-    here = fields.distance(human)
-    out = np.zeros((len(human), N_AXES), dtype=bool)
-    for a in range(N_AXES):
-        ok = np.ones(len(human), dtype=bool)
-        for k in range(1, run + 1):
-            pos = human + k * params.step_size * DIRECTIONS[a]
-            ok &= ~geometry.disc_hits_rects(pos, params.radius + RUN_MARGIN, rects, mask)
-            ok &= ~geometry.disc_outside_map(pos, params.wall_margin, params.width, params.height)
-        there = fields.distance(human + run * params.step_size * DIRECTIONS[a])
-        with np.errstate(invalid="ignore"):  # inf - inf where the human is off the field
-            out[:, a] = ok & np.isfinite(there) & (there < here)
-    return out
+    gains = planning.follow_run_gains(
+        params,
+        fields_for(params, state),
+        np.asarray(state.human, dtype=np.float64),
+        np.asarray(state.obstacles, dtype=np.float64),
+        np.asarray(state.obstacle_mask, dtype=bool),
+        RUN_MARGIN,
+    )
+    return gains > 0
 
 
 def pull_safety(params: EnvParams, state: State) -> np.ndarray:
