@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from guidepipe.env.params import STAY, EnvParams, State
+from guidepipe.env.params import STAY, EnvParams, HumanParams, State
 from guidepipe.errors import GuidepipeError
 from guidepipe.representations.base import OPTIONAL, SCHEMA_VERSION, Geometry, Options, Representation
 from guidepipe.representations.egocentric import Egocentric
@@ -105,10 +105,20 @@ def from_meta(meta: dict, params: EnvParams) -> Representation:
                 f"the {meta['name']} representation was built for env.{key}={meta['geometry'][key]} but the "
                 f"env now has {key}={getattr(live, key)}; evaluate on an env with {key}={meta['geometry'][key]}."
             )
-    geometry = Geometry(**{**asdict(live), **{k: float(v) for k, v in meta["geometry"].items()}})
+    geometry = Geometry(**{**asdict(live), **{k: float(v) for k, v in geometry_read(meta).items()}})
     rep = cls(Options.from_cfg(meta["options"]), geometry)
     check_compatible(meta, rep.meta())
     return rep
+
+
+def geometry_read(meta: dict) -> dict:
+    """``meta``'s geometry, with the human's rules filled in where pull flags were computed before
+    they were stored: the defaults (HumanParams), which that code simulated whatever the human."""
+    geometry = dict(meta.get("geometry") or {})
+    if (meta.get("options") or {}).get("pull_safety"):
+        geometry.setdefault("follow_steps", float(HumanParams().follow_steps))
+        geometry.setdefault("taut_margin", float(geometry.get("step_size", EnvParams().step_size)) / 4)
+    return geometry
 
 
 def _differences(meta_a: dict, meta_b: dict) -> list[str]:
@@ -124,7 +134,7 @@ def _differences(meta_a: dict, meta_b: dict) -> list[str]:
         a, b = options_a.get(key, 0), options_b.get(key, 0)
         if a != b:
             diffs.append(f"options.{key}: {a!r} vs {b!r}")
-    geom_a, geom_b = meta_a.get("geometry", {}), meta_b.get("geometry", {})
+    geom_a, geom_b = geometry_read(meta_a), geometry_read(meta_b)
     for key in sorted(set(geom_a) | set(geom_b)):
         if geom_a.get(key) != geom_b.get(key):
             diffs.append(f"geometry.{key}: {geom_a.get(key)!r} vs {geom_b.get(key)!r}")

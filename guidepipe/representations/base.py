@@ -14,7 +14,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from guidepipe.env.params import EnvParams, State
+from guidepipe.env.params import EnvParams, HumanParams, State
 from guidepipe.errors import GuidepipeError
 from guidepipe.representations.clearance import N_FEATURES as CLEARANCE_FEATURES
 from guidepipe.representations.clearance import human_clearance
@@ -31,6 +31,8 @@ SCHEMA_VERSION = 4
 
 # The appended-feature options, newer than some stored metadata: missing means the default.
 OPTIONAL = ("history", "human_clearance", "route", "pull_safety")
+# Geometry's fields that are the human's, not the env's (EnvParams.human)
+HUMAN_RULES = ("follow_steps", "taut_margin")
 
 
 @dataclass(frozen=True)
@@ -119,14 +121,27 @@ class Geometry:
     leash: float
     step_size: float = 2.0
     wall_margin: float = 0.0
+    # the human's rules the pull flags simulate (its follow run, its taut leash); None: the defaults
+    # (HumanParams), which is also what data made before they were stored was computed with
+    follow_steps: float | None = None
+    taut_margin: float | None = None
 
     @classmethod
     def from_params(cls, params: EnvParams) -> Geometry:
-        return cls(**{f.name: float(getattr(params, f.name)) for f in fields(cls)})
+        env = {f.name: float(getattr(params, f.name)) for f in fields(cls) if f.name not in HUMAN_RULES}
+        return cls(
+            **env, follow_steps=float(params.human.follow_steps), taut_margin=float(params.taut_margin)
+        )
 
     def env_params(self) -> EnvParams:
-        """EnvParams carrying this geometry (for the renderer)."""
-        return EnvParams(**asdict(self))
+        """EnvParams carrying this geometry and the human's rules (for the renderer and the planners)."""
+        env = {k: v for k, v in asdict(self).items() if k not in HUMAN_RULES}
+        rules = {}
+        if self.follow_steps is not None:
+            rules["follow_steps"] = int(self.follow_steps)
+        if self.taut_margin is not None:
+            rules["taut_margin"] = float(self.taut_margin)
+        return EnvParams(**env, human=HumanParams(**rules))
 
 
 class Representation:
@@ -285,6 +300,8 @@ class Representation:
         extra += ("step_size",) if self.options.history else ()
         if self.options.route or self.options.pull_safety:  # the planner's lattice, discs, goal, leash
             extra += ("width", "height", "radius", "wall_margin", "step_size", "leash", "goal_radius")
+        if self.options.pull_safety:  # the run the flags simulate and when the leash pulls
+            extra += HUMAN_RULES
         extra = tuple(dict.fromkeys(extra))
         return tuple(k for k in extra if k not in self.geometry_fields)
 

@@ -12,8 +12,10 @@ the robot; these features say, from the map and the rules, which pulls are safe:
 - 5 flags in the action order LEFT, RIGHT, UP, DOWN, STAY: the robot's move would leave the leash
   taut along an axis that is not safe (the move, as the robot's disc would make it, ignoring bumps).
 
-A pure function of the state, without the human's hidden follow-run memory (the expert blind to it
-scores as well, docs/results.md). Mirrors permute both blocks like the actions.
+A pure function of the state and the human's rules in ``params`` (``follow_steps``, ``taut_margin``:
+the data's human, kept in the representation's geometry), without the human's hidden follow-run
+memory (the expert blind to it scores as well, docs/results.md). Mirrors permute both blocks like
+the actions.
 """
 
 from __future__ import annotations

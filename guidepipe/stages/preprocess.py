@@ -164,8 +164,17 @@ def check_obstacle_slots(rep, raw: RawDataset) -> None:
         )
 
 
+def data_human(cfg: DictConfig):
+    """The human whose rules the features simulate (the pull flags' follow run): the collected
+    games' for scripted data; the schema's for recorded games, which have no human model (their
+    address holds collect_human at its defaults, guidepipe.data.keys.sections)."""
+    from guidepipe.config import HumanConfig
+
+    return OmegaConf.structured(HumanConfig) if cfg.collect.source == "import" else cfg.collect_human
+
+
 def build(cfg: DictConfig, raw: RawDataset, target, console: Console) -> dict:
-    params = env_params(cfg.collect_env, cfg.collect_human)
+    params = env_params(cfg.collect_env, data_human(cfg))
     rep = representations.build(cfg.repr, params)
     check_obstacle_slots(rep, raw)
     frames = raw.frames.sort_values(["episode", "t"], kind="stable").reset_index(drop=True)

@@ -464,3 +464,21 @@ def test_a_raw_manifest_with_a_wrong_or_missing_hash_names_what_to_fix(compose_c
     path.write_text(json.dumps({k: v for k, v in manifest.items() if k != "content_hash"}))
     with pytest.raises(GuidepipeError, match="manifest.json has no content_hash .*write_raw"):
         read_raw(tmp_path / "data/raw/scripted")
+
+
+def test_the_pull_flags_simulate_the_collected_games_human(compose_cfg):
+    """Scripted games' human is part of their address, and the features' pull flags simulate its rules."""
+    cfg = compose_cfg(
+        *SMALL, "collect.games=2", "collect_human.follow_steps=5", "collect_human.taut_margin=1.0"
+    )
+    collect.run(cfg, NullTracker())
+    cfg = compose_cfg(
+        *SMALL,
+        "collect.games=2",
+        "collect_human.follow_steps=5",
+        "collect_human.taut_margin=1.0",
+        stage="preprocess",
+    )
+    preprocess.run(cfg, NullTracker())
+    geometry = load_processed(cfg).meta["representation"]["geometry"]
+    assert geometry["follow_steps"] == 5.0 and geometry["taut_margin"] == 1.0

@@ -592,3 +592,19 @@ def test_settings_an_import_does_not_read_reuse_it(games, compose_cfg, capsys):
         assert collect.run(compose_cfg(*base, unread), NullTracker())["reused"], unread
     with pytest.raises(GuidepipeError, match=r"collect_env.leash: 50.0 -> 60.0"):  # read: refused as before
         collect.run(compose_cfg(*base, "collect_env.leash=60"), NullTracker())
+
+
+def test_recorded_games_features_simulate_the_default_human_whatever_collect_human_says(games, compose_cfg):
+    """Recorded games have no human model, so their address holds collect_human at its defaults; the
+    pull flags then simulate the default rules too (else a changed collect_human would reuse the
+    features of other rules under the same name)."""
+    from guidepipe.data.processed import load_processed
+    from guidepipe.stages import preprocess
+
+    base = ("collect=import", f"collect.path={games}", "repr=lidar")
+    cfg = compose_cfg(*base, "collect_human.follow_steps=5", stage="preprocess")
+    assert keys.processed_dir(cfg) == keys.processed_dir(compose_cfg(*base, stage="preprocess"))
+    collect.run(cfg, NullTracker())
+    preprocess.run(cfg, NullTracker())
+    geometry = load_processed(cfg).meta["representation"]["geometry"]
+    assert geometry["follow_steps"] == 3.0 and geometry["taut_margin"] == 0.5

@@ -1,14 +1,18 @@
 """Pull safety: which human runs along an axis are clear, and which robot moves leave a taut leash along
 an unsafe one; a pure function of the state, mirrored like the actions."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from test_route import _state
 from test_symmetry import _mirror
 
 from guidepipe.config import ReprConfig
-from guidepipe.env.params import DOWN, LEFT, RIGHT, STAY, UP, EnvParams
-from guidepipe.representations import build, pull_safety
+from guidepipe.env.params import DOWN, LEFT, RIGHT, STAY, UP, EnvParams, HumanParams
+from guidepipe.errors import GuidepipeError
+from guidepipe.representations import build, check_compatible, from_meta, pull_safety
+from guidepipe.representations.base import HUMAN_RULES
 from guidepipe.representations.sampling import random_states
 from guidepipe.representations.symmetry import symmetries
 
@@ -67,7 +71,54 @@ def test_mirrored_pull_flags_match_the_mirrored_scene(which, flip_x, flip_y):
 
 
 def test_pixel_refuses_pull_safety():
-    from guidepipe.errors import GuidepipeError
-
     with pytest.raises(GuidepipeError, match="pull_safety"):
         build(ReprConfig(name="pixel", pull_safety=True), PARAMS)
+
+
+def _human(**rules) -> EnvParams:
+    return replace(PARAMS, human=HumanParams(**rules))
+
+
+# A short obstacle right of the human, the goal down and right: a run right of 4 steps (the default
+# follow_steps 3) ends 1 unit clear of it, one of 6 steps does not.
+RUN_SCENE = ((149.0, 150.0), (100.0, 150.0), (300.0, 250.0), [(120.0, 140.0, 40.0, 20.0)])
+
+
+def test_the_flags_simulate_the_configured_humans_follow_run():
+    state = _state(*RUN_SCENE)
+    assert pull_safety.safe_axes(PARAMS, state)[0, RIGHT]
+    assert not pull_safety.safe_axes(_human(follow_steps=5), state)[0, RIGHT]
+
+
+def test_the_flags_use_the_configured_humans_taut_margin():
+    # Right is unsafe (the obstacle's face is 7 units from the human's disc); the robot is 49.2 away.
+    state = _state((149.2, 150.0), (100.0, 150.0), (300.0, 250.0), [(112.0, 140.0, 40.0, 20.0)])
+    assert pull_safety.pull_safety(PARAMS, state)[0, 4 + STAY] == 0.0  # taut from 49.5
+    assert pull_safety.pull_safety(_human(taut_margin=1.0), state)[0, 4 + STAY] == 1.0  # taut from 49
+
+
+def test_a_representation_keeps_the_data_humans_rules_in_its_metadata():
+    cfg = ReprConfig(name="lidar", route=True, pull_safety=True)
+    data_human = _human(follow_steps=5, taut_margin=1.0)
+    rep = build(cfg, data_human)
+    assert {"follow_steps": 5.0, "taut_margin": 1.0}.items() <= rep.meta()["geometry"].items()
+    state = _state(*RUN_SCENE)
+    # rebuilt for an env whose human has the default rules, it still computes the data's flags
+    rebuilt = from_meta(rep.meta(), PARAMS)
+    np.testing.assert_array_equal(rebuilt(state), rep(state))
+    assert not np.array_equal(build(cfg, PARAMS)(state), rep(state))
+    # without the flags the rules change nothing, so they are not part of the metadata
+    assert "follow_steps" not in build(ReprConfig(name="lidar", route=True), data_human).meta()["geometry"]
+
+
+def test_metadata_written_before_the_rules_were_stored_reads_as_the_default_rules():
+    cfg = ReprConfig(name="lidar", route=True, pull_safety=True)
+    meta = build(cfg, PARAMS).meta()
+    older = {**meta, "geometry": {k: v for k, v in meta["geometry"].items() if k not in HUMAN_RULES}}
+    state = _state(*RUN_SCENE)
+    # what that code computed: the default rules, whatever the env's human
+    rebuilt = from_meta(older, _human(follow_steps=5))
+    np.testing.assert_array_equal(rebuilt(state), build(cfg, PARAMS)(state))
+    check_compatible(older, meta)  # a model of such data reads the same features as new default data
+    with pytest.raises(GuidepipeError, match="follow_steps"):
+        check_compatible(older, build(cfg, _human(follow_steps=5)).meta())
