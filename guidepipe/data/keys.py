@@ -45,6 +45,8 @@ def sections(cfg: DictConfig, names: tuple[str, ...]) -> dict[str, Any]:
         # (a checkpoint's stored config has no paths: its path was stored canonical)
         out["collect"]["path"] = canonical_input(cfg, out["collect"]["path"])
     importing = "collect" in out and out["collect"].get("source") == "import"
+    if importing:  # the importer reads the folder and the count; the scripted games' keys address nothing
+        out["collect"] = {k: IMPORT_UNREAD.get(k, v) for k, v in out["collect"].items()}
     if "collect_human" in out and importing:  # recorded games have no human model; features use none
         out["collect_human"] = schema_defaults("collect_human")
     if "collect_human" in out:  # the human of the collected games plays on collect_env
@@ -69,6 +71,10 @@ def _all_schema_defaults() -> dict[str, Any]:  # building the schema takes ~40 m
 
 
 ADDED_OFF = ("pull_safety",)
+# The collect keys of scripted games, which an import does not read, as conf/collect/import.yaml sets
+# them (max_steps the schema's): held there in an import's addresses, so that setting one (collect.seed=1)
+# neither imports, preprocesses nor trains again, and addresses made before stay as they were.
+IMPORT_UNREAD = {"seed": 0, "obstacle_counts": [], "max_steps": 1000, "skills": []}
 
 
 def used_repr_options(options: dict) -> dict:

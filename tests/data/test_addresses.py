@@ -26,6 +26,13 @@ def _addresses(compose_cfg, *overrides):
         (IMPORT, "human@collect_human=noisy"),  # recorded games: no human model plays in them
         ((), "collect_env.max_steps=301"),  # scripted games end at collect.max_steps
         (IMPORT, "collect_env.max_steps=301"),
+        (
+            IMPORT,
+            "collect.seed=5",
+        ),  # the importer reads the folder and the count, not the scripted games' keys
+        (IMPORT, "collect.max_steps=50"),
+        (IMPORT, "collect.obstacle_counts=[1,3]"),
+        (IMPORT, "collect.skills=[{name:x,weight:1.0}]"),
     ],
 )
 def test_a_setting_the_features_do_not_read_keeps_their_address(compose_cfg, base, unread):
@@ -44,6 +51,8 @@ def test_a_setting_the_features_do_not_read_keeps_their_address(compose_cfg, bas
         (("repr=world", "repr.human_clearance=true"), "repr.max_range=50"),  # the clearance's reach
         (("repr=egocentric", "repr.human_clearance=true"), "repr.max_range=50"),
         ((), "human@collect_human=noisy"),  # scripted games: the human plays in them
+        ((), "collect.seed=5"),
+        (IMPORT, "collect.games=2"),  # the first two recorded games
     ],
 )
 def test_a_setting_the_features_read_moves_their_address(compose_cfg, base, read):
@@ -58,3 +67,9 @@ def test_a_switch_added_after_the_addresses_were_made_addresses_nothing_while_of
     off = compose_cfg("repr.pull_safety=false", stage="train")
     assert "pull_safety" not in keys.sections(off, ("repr",))["repr"]
     assert keys.sections(compose_cfg(stage="train"), ("repr",))["repr"]["pull_safety"] is True
+
+
+def test_an_imports_unread_keys_are_held_at_the_values_the_import_config_gives_them(compose_cfg):
+    """So the default import's addresses are the ones it had before they were held."""
+    collect = compose_cfg(*IMPORT, stage="train").collect
+    assert {k: collect[k] for k in keys.IMPORT_UNREAD} == keys.IMPORT_UNREAD
