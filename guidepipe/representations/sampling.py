@@ -30,6 +30,16 @@ def random_states(params: EnvParams, n: int, n_obstacles: int, seed: int = 0) ->
     k = n_obstacles
     rects = random_obstacles(params, n, k, rng)
     mask = np.ones((n, k), dtype=bool)
+    robot, human = random_players(params, rects, mask, rng)
+    goal = rng.uniform(0.0, 1.0, size=(n, 2)) * [params.width, params.height]
+    return states_from_arrays(robot, human, goal, rects, mask)
+
+
+def random_players(
+    params: EnvParams, rects: np.ndarray, mask: np.ndarray, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """(n,2) robots where their disc is free of the (n,K,4) ``rects`` and (n,2) humans within the leash."""
+    n = rects.shape[0]
     low, high = params.radius, np.array([params.width, params.height]) - params.radius
     robot = rng.uniform(low, high, size=(n, 2))
     for _ in range(50):  # re-draw robots that overlap an obstacle; a few may stay in the densest maps
@@ -40,6 +50,4 @@ def random_states(params: EnvParams, n: int, n_obstacles: int, seed: int = 0) ->
     angle = rng.uniform(0.0, 2 * np.pi, size=n)
     dist = params.leash * np.sqrt(rng.uniform(0.0, 1.0, size=n))
     human = robot + dist[:, None] * np.stack([np.cos(angle), np.sin(angle)], axis=1)
-    human = np.clip(human, low, high)
-    goal = rng.uniform(0.0, 1.0, size=(n, 2)) * [params.width, params.height]
-    return states_from_arrays(robot, human, goal, rects, mask)
+    return robot, np.clip(human, low, high)
