@@ -1,16 +1,15 @@
 """Pull-safety throughput: states/s of ``repr.pull_safety``'s 9 flags on one core, fields already planned.
 
 The flags are computed for every state an agent trained with them plays, and for every simulated
-state of its lookahead (``NAME+plan``). Run alone with ``python bench/bench_pull_safety.py`` or
+state of its lookahead (``NAME+plan``). Run alone with ``PYTHONPATH=. python bench/bench_pull_safety.py`` or
 through ``bench/run.py``.
 """
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
+from bench.common import best_and_median, pass_rates
 from guidepipe.env.core import reset
 from guidepipe.env.maps import sample_maps
 from guidepipe.env.params import EnvParams
@@ -26,15 +25,13 @@ def bench_pull_safety(maps: int = 200, copies: int = 20, repeats: int = 5) -> di
     state = reset(suite.start[rows], suite.goal[rows], suite.obstacles[rows], suite.obstacle_mask[rows])
     route.fields_for(params, state)  # plans every map once (cached after), as the route hint's bench does
     rng = np.random.default_rng(0)
-    rates = []
-    for _ in range(repeats):
+
+    def new_spots() -> None:
         state.human[:] = rng.uniform([0.0, 0.0], [params.width, params.height], (len(rows), 2))
         state.robot[:] = state.human + rng.uniform(-params.leash, params.leash, (len(rows), 2))
-        start = time.perf_counter()
-        pull_safety.pull_safety(params, state)
-        rates.append(len(rows) / (time.perf_counter() - start))
-    rates.sort()
-    best, median = rates[-1], rates[len(rates) // 2]
+
+    rates = pass_rates(lambda: pull_safety.pull_safety(params, state), len(rows), repeats, new_spots)
+    best, median = best_and_median(rates)
     print(
         f"pull safety: {best:,.0f} states/s best, {median:,.0f} median ({len(rows)} states on {maps} one-obstacle maps)"
     )

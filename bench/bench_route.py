@@ -1,7 +1,7 @@
 """Route hint throughput: states/s of ``repr.route``'s carrot on one core, fields already planned.
 
 The hint is computed for every simulated state of the lookahead agents (``NAME+plan``), where it is
-the largest single cost, so its speed sets theirs. Run alone with ``python bench/bench_route.py``
+the largest single cost, so its speed sets theirs. Run alone with ``PYTHONPATH=. python bench/bench_route.py``
 or through ``bench/run.py``.
 """
 
@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 
+from bench.common import best_and_median, rate
 from guidepipe.env.core import reset
 from guidepipe.env.maps import sample_maps
 from guidepipe.env.params import EnvParams
@@ -34,11 +35,8 @@ def bench_route(maps: int = 200, copies: int = 20, repeats: int = 5) -> dict:
     for _ in range(repeats):
         state.human[:] = rng.uniform([0.0, 0.0], [params.width, params.height], (len(rows), 2))
         for out in (rates, cached):  # new spots, then the same ones again
-            start = time.perf_counter()
-            route.route_hint(params, state)
-            out.append(len(rows) / (time.perf_counter() - start))
-    rates.sort()
-    best, median = rates[-1], rates[len(rates) // 2]
+            out.append(rate(lambda: route.route_hint(params, state), len(rows)))
+    best, median = best_and_median(rates)
     print(
         f"route hint: {best:,.0f} states/s best, {median:,.0f} median ({len(rows)} states on {maps} "
         f"one-obstacle maps, new human spots each pass; planning the maps {plan_seconds:.1f} s, "
@@ -51,3 +49,7 @@ def bench_route(maps: int = 200, copies: int = 20, repeats: int = 5) -> dict:
         "route_plan_ms_per_map": round(1000 * plan_seconds / maps, 1),
         "n_states": len(rows),
     }
+
+
+if __name__ == "__main__":
+    bench_route()

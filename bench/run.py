@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))  # the benches import bench.common (shared helpers)
 
 
 def main(selected: list[str]) -> None:
