@@ -28,6 +28,7 @@ def bench_route(maps: int = 200, copies: int = 20, repeats: int = 5) -> dict:
     rows = np.repeat(np.arange(maps), copies)
     state = reset(suite.start[rows], suite.goal[rows], suite.obstacles[rows], suite.obstacle_mask[rows])
     rng = np.random.default_rng(0)
+    route.clear_cache()  # bench_pull_safety, run just before, plans these same maps
     start = time.perf_counter()
     route.fields_for(params, state)  # plans every map once (cached after)
     plan_seconds = time.perf_counter() - start

@@ -13,6 +13,8 @@ if str(ROOT) not in sys.path:  # bench/ is not an installed package
 
 from bench.bench_lidar import measure_default, measure_plain  # noqa: E402
 from bench.bench_pipeline import default_policy_setting, plain_policy_setting, time_policy_suite  # noqa: E402
+from bench.bench_pull_safety import bench_pull_safety  # noqa: E402
+from bench.bench_route import bench_route  # noqa: E402
 from bench.common import best_and_median, pass_rates  # noqa: E402
 from guidepipe import representations  # noqa: E402
 from guidepipe.cli import compose  # noqa: E402
@@ -62,3 +64,11 @@ def test_timing_helper_times_each_pass_after_its_preparation():
     assert calls == ["before", "work"] * 3
     assert len(rates) == 3 and min(rates) > 0
     assert best_and_median([3.0, 1.0, 2.0, 5.0, 4.0]) == (5.0, 3.0)
+
+
+def test_route_bench_times_its_planning_after_the_pull_flags_bench():
+    """run.py runs bench_pull_safety first, on the same maps: the route bench must plan them anew."""
+    bench_pull_safety(maps=2, copies=2, repeats=1)
+    figures = bench_route(maps=2, copies=2, repeats=1)
+    assert figures["route_plan_ms_per_map"] > 1.0  # a plan takes ~10 ms; a cache hit reads 0.0
+    assert figures["route_hint_states_per_s"] > 0
