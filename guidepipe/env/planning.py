@@ -205,6 +205,28 @@ def _visible(a: np.ndarray, b: np.ndarray, rects: geometry.Rects, width: float) 
     return ok
 
 
+def _near_the_prefix(
+    human: np.ndarray, path: np.ndarray, tested: np.ndarray, rects: geometry.Rects, pad: float
+) -> tuple[geometry.Rects, np.ndarray]:
+    """The rectangles meeting each game's box of its human and tested path nodes (widened by ``pad``,
+    as ``_visible`` widens a segment's), the others masked and the slots cut to the most any game
+    keeps; and which games keep one. A game with a non-finite point keeps all of its rectangles."""
+    points = np.where(tested[..., None], path, human[:, None, :])
+    lo = np.minimum(points.min(axis=1), human) - pad
+    hi = np.maximum(points.max(axis=1), human) + pad
+    finite = np.isfinite(lo).all(axis=1) & np.isfinite(hi).all(axis=1)
+    near = rects.mask & (
+        ((lo[:, 0] < rects.x1) & (hi[:, 0] > rects.x0) & (lo[:, 1] < rects.y1) & (hi[:, 1] > rects.y0))
+        | ~finite
+    )
+    keep = near.sum(axis=0)
+    slots = int(keep.max()) if keep.size else 0
+    order = np.argsort(~near, axis=0, kind="stable")[:slots]  # each game's kept rectangles first
+    cut = [np.take_along_axis(a, order, axis=0) for a in rects]
+    cut[-1] = np.take_along_axis(near, order, axis=0)
+    return geometry.Rects(*cut), keep > 0
+
+
 def carrot(
     params: EnvParams,
     fields: FieldBatch,
@@ -235,10 +257,14 @@ def carrot(
     # is not tested (they count as seen, which leaves k below unchanged), half the segment tests.
     first_raw = np.where(far.any(axis=1), np.argmax(far, axis=1), m - 1)
     tested = np.arange(m)[None, :] <= first_raw[:, None]
+    rects = geometry.Rects.of(obstacles, mask)
+    # Every tested segment lies in the box of its game's human and tested nodes, so a rectangle that
+    # box misses blocks none of them: only the games it meets are tested, against those rectangles.
+    rects, games = _near_the_prefix(human, path, tested, rects, los_width + 1.0)
+    tested &= games[:, None]
     game, node = np.nonzero(tested)
     seen = np.ones((n, m), dtype=bool)
-    rects = geometry.Rects.of(obstacles, mask).take(game)  # the batch's bounds once, then per pair
-    seen[game, node] = _visible(human[game], path[game, node], rects, los_width)
+    seen[game, node] = _visible(human[game], path[game, node], rects.take(game), los_width)
     seen = np.cumprod(seen, axis=1).astype(bool)
     seen[:, 0] = True
     first_far = np.where(np.any(far & seen, axis=1), np.argmax(far & seen, axis=1), m)

@@ -112,8 +112,9 @@ def _carrot_testing_every_node(params, fields, human, goal, obstacles, mask, ahe
     return path[np.arange(n), np.minimum(first_far, last_seen)]
 
 
-@pytest.mark.parametrize("n_obstacles", [1, 6])
+@pytest.mark.parametrize("n_obstacles", [0, 1, 3, 6])
 def test_carrot_tests_only_the_nodes_it_needs_and_finds_the_same_point(n_obstacles):
+    """Also only the rectangles near a game's path: the same points as testing all of them."""
     params = EnvParams(goal_radius=12.5, n_obstacles=n_obstacles)
     maps = sample_maps(params, 40, seed=7)
     f = planning.plan_batch(params, maps.start, maps.goal, maps.obstacles, maps.obstacle_mask, 8.0)
