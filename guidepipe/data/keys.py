@@ -47,6 +47,8 @@ def sections(cfg: DictConfig, names: tuple[str, ...]) -> dict[str, Any]:
     importing = "collect" in out and out["collect"].get("source") == "import"
     if importing:  # the importer reads the folder and the count; the scripted games' keys address nothing
         out["collect"] = {k: IMPORT_UNREAD.get(k, v) for k, v in out["collect"].items()}
+        if "collect_env" in out:
+            out["collect_env"] = {k: IMPORT_UNREAD_ENV.get(k, v) for k, v in out["collect_env"].items()}
     if "collect_human" in out and importing:  # recorded games have no human model; features use none
         out["collect_human"] = schema_defaults("collect_human")
     if "collect_human" in out:  # the human of the collected games plays on collect_env
@@ -75,6 +77,8 @@ ADDED_OFF = ("pull_safety",)
 # them (max_steps the schema's): held there in an import's addresses, so that setting one (collect.seed=1)
 # neither imports, preprocesses nor trains again, and addresses made before stay as they were.
 IMPORT_UNREAD = {"seed": 0, "obstacle_counts": [], "max_steps": 1000, "skills": []}
+# Likewise collect_env's map sampling (conf/env/recordings.yaml's values): an import's maps are its files'.
+IMPORT_UNREAD_ENV = {"n_obstacles": 6, "obstacle_min": 30.0, "obstacle_max": 100.0}
 
 
 def used_repr_options(options: dict) -> dict:

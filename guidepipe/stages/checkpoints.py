@@ -107,13 +107,51 @@ def data_changed(cfg: DictConfig, checkpoint: Path) -> str | None:
     meta_path = processed_dir(cfg) / "meta.json"
     if not trained_on or not meta_path.is_file():
         return None  # no record, or no data to train on (load_processed says so)
-    now = json.loads(meta_path.read_text()).get("source", {}).get("content_hash")
+    # the raw data's own record first: after a new import, the features say so only once preprocessed
+    now = _raw_content_hash(cfg) or json.loads(meta_path.read_text()).get("source", {}).get("content_hash")
     if now is None or now == trained_on:
         return None
     return (
         f"{checkpoint} was trained on {meta_path.parent.name} when its raw data had content hash {trained_on}; "
         f"the raw data now has {now} (collected again)"
     )
+
+
+def features_behind_raw(cfg: DictConfig) -> str | None:
+    """Why the config's processed features are older than its raw data (collected or imported again
+    since they were made), with the command that makes them again; None if they are not."""
+    from guidepipe.data import keys
+
+    meta_path = keys.processed_dir(cfg) / "meta.json"
+    raw_now = _raw_content_hash(cfg)
+    try:
+        made_from = json.loads(meta_path.read_text()).get("source", {}).get("content_hash")
+    except (OSError, ValueError, AttributeError):
+        return None  # none or unreadable: load_processed says so
+    if raw_now is None or made_from is None or raw_now == made_from:
+        return None
+    return (
+        f"{meta_path.parent} was made from raw data with content hash {made_from}, but "
+        f"{keys.raw_dir(cfg)} now holds other games (content hash {raw_now}: collected or imported again "
+        f"since). Make the features again with `{keys.command('preprocess', cfg, keys.PROCESSED_SECTIONS)}`, "
+        "then train."
+    )
+
+
+def _raw_content_hash(cfg: DictConfig) -> str | None:
+    """The content hash in the manifest of the raw data ``cfg`` names, when that manifest stands for
+    this config's games (another config's data under the same name says nothing of this one's)."""
+    from guidepipe.data.keys import raw_dir
+    from guidepipe.stages.collect import raw_config, same_games
+
+    path = raw_dir(cfg) / "manifest.json"
+    try:
+        manifest = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None  # none, or unreadable: collect and preprocess say so
+    if not isinstance(manifest, dict) or not same_games(manifest, raw_config(cfg)):
+        return None
+    return manifest.get("content_hash")
 
 
 def best_loads(best: Path) -> bool:

@@ -27,6 +27,7 @@ from guidepipe.stages.checkpoints import (
     checkpoint_dir,
     checkpoint_key,
     data_changed,
+    features_behind_raw,
     learned_from,
     relative_to_root,
     shorter_run,
@@ -123,7 +124,11 @@ def _written(path: Path) -> tuple[int, int, int] | None:
 
 def _run_held(cfg: DictConfig, tracker, stable: Path, force: bool) -> dict:
     from guidepipe.data.processed import load_processed
+    from guidepipe.errors import GuidepipeError
 
+    behind = features_behind_raw(cfg)
+    if behind:  # a model of them would be of the old games, and data_changed would call it stale
+        raise GuidepipeError(behind)
     usable = (stable / "best.pt").exists() and not force and best_loads(stable / "best.pt")
     taken = (
         ("best.pt", "last.pt") if cfg.train.resume else ("best.pt",)

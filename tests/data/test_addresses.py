@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+from omegaconf import OmegaConf
 
 from guidepipe.data import keys
 from guidepipe.stages.checkpoints import checkpoint_key
@@ -33,6 +34,8 @@ def _addresses(compose_cfg, *overrides):
         (IMPORT, "collect.max_steps=50"),
         (IMPORT, "collect.obstacle_counts=[1,3]"),
         (IMPORT, "collect.skills=[{name:x,weight:1.0}]"),
+        (IMPORT, "collect_env.n_obstacles=2"),  # an import's maps are its files'
+        (IMPORT, "collect_env.obstacle_max=150"),
     ],
 )
 def test_a_setting_the_features_do_not_read_keeps_their_address(compose_cfg, base, unread):
@@ -70,6 +73,10 @@ def test_a_switch_added_after_the_addresses_were_made_addresses_nothing_while_of
 
 
 def test_an_imports_unread_keys_are_held_at_the_values_the_import_config_gives_them(compose_cfg):
-    """So the default import's addresses are the ones it had before they were held."""
-    collect = compose_cfg(*IMPORT, stage="train").collect
-    assert {k: collect[k] for k in keys.IMPORT_UNREAD} == keys.IMPORT_UNREAD
+    """So the default import's addresses are the ones it had before they were held (the golden test
+    pins them): the same values, spelt alike (30 and 30.0 are equal but hash apart)."""
+    cfg = compose_cfg(*IMPORT, stage="train")
+    for section, unread in (("collect", keys.IMPORT_UNREAD), ("collect_env", keys.IMPORT_UNREAD_ENV)):
+        composed = OmegaConf.to_container(cfg[section], resolve=True)
+        assert {k: composed[k] for k in unread} == unread
+        assert all(type(composed[k]) is type(v) for k, v in unread.items())

@@ -522,9 +522,12 @@ def test_a_model_of_recordings_that_changed_is_trained_again_not_reused(
     assert checkpoints.data_changed(cfg, Path(again["checkpoint"])) is None
 
 
+@pytest.mark.parametrize("preprocessed", [True, False])
 def test_evaluate_notes_a_checkpoint_trained_before_the_recordings_changed(
-    games, recorded, compose_cfg, capsys
+    games, recorded, compose_cfg, capsys, preprocessed
 ):
+    """Also right after the new import, before preprocess has made its features (the note read the
+    features' record of the raw data, which still named the old games)."""
     import shutil
 
     from guidepipe.config import env_params
@@ -543,7 +546,8 @@ def test_evaluate_notes_a_checkpoint_trained_before_the_recordings_changed(
     recorded.write_game(games, 1, recorded.success_game())
     shutil.rmtree(raw)
     collect.run(cfg, NullTracker())
-    preprocess.run(cfg, NullTracker())
+    if preprocessed:
+        preprocess.run(cfg, NullTracker())
     capsys.readouterr()
     assert "bc" in build_agents(cfg, env_params(cfg.env, cfg.human))
     out = capsys.readouterr().out
@@ -608,3 +612,26 @@ def test_recorded_games_features_simulate_the_default_human_whatever_collect_hum
     preprocess.run(cfg, NullTracker())
     geometry = load_processed(cfg).meta["representation"]["geometry"]
     assert geometry["follow_steps"] == 3.0 and geometry["taut_margin"] == 0.5
+
+
+def test_train_after_a_new_import_asks_for_preprocess_first(games, recorded, compose_cfg):
+    """Features made from the old games would train a model of them, stamped as of the old data."""
+    import shutil
+
+    from guidepipe.stages import preprocess, train
+
+    cfg = compose_cfg(
+        "collect=import", f"collect.path={games}", "repr=world", "model=bc", "train.epochs=1",
+        "train.progress=false", "train.threads=1", "preprocess.val_fraction=0.5", stage="train",
+    )  # fmt: skip
+    raw = collect.run(cfg, NullTracker())["path"]
+    preprocess.run(cfg, NullTracker())
+    first = train.run(cfg, NullTracker())
+    recorded.write_game(games, 1, recorded.success_game())
+    shutil.rmtree(raw)
+    collect.run(cfg, NullTracker())
+    with pytest.raises(GuidepipeError, match=r"now holds other games .*guidepipe preprocess"):
+        train.run(cfg, NullTracker())
+    assert Path(first["checkpoint"]).is_file()  # the old model is kept until one of the new games replaces it
+    preprocess.run(cfg, NullTracker())
+    assert not train.run(cfg, NullTracker())["skipped"]
