@@ -56,6 +56,7 @@ def bench_preprocess() -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         cfg = default_cfg(["stage=preprocess", f"paths.root={Path(tmp)}", "tracking=none"])
         collect.run(cfg, NullTracker())
+        route.clear_cache()  # bench_lidar plans these very maps: preprocess plans them, as a user's run does
         start = time.perf_counter()
         preprocess.run(cfg, NullTracker())
         seconds = time.perf_counter() - start

@@ -46,15 +46,17 @@ def sections(cfg: DictConfig, names: tuple[str, ...]) -> dict[str, Any]:
         out["collect"]["path"] = canonical_input(cfg, out["collect"]["path"])
     importing = "collect" in out and out["collect"].get("source") == "import"
     if importing:  # the importer reads the folder and the count; the scripted games' keys address nothing
-        out["collect"] = {k: IMPORT_UNREAD.get(k, v) for k, v in out["collect"].items()}
-        if "collect_env" in out:
-            out["collect_env"] = {k: IMPORT_UNREAD_ENV.get(k, v) for k, v in out["collect_env"].items()}
+        out["collect"], env = import_held(out["collect"], out.get("collect_env"))
+        if env is not None:
+            out["collect_env"] = env
     if "collect_human" in out and importing:  # recorded games have no human model; features use none
         out["collect_human"] = schema_defaults("collect_human")
     if "collect_human" in out:  # the human of the collected games plays on collect_env
         out["collect_human"] = resolved_human(out["collect_human"], cfg.collect_env.step_size)
     if "repr" in out:
         out["repr"] = used_repr_options(out["repr"])
+        if pull_rules_moved(cfg):
+            out["repr"]["pull_rules"] = "collect_human"
     if "collect_env" in out:  # read by no stage that makes data: scripted games end at collect.max_steps
         out["collect_env"]["max_steps"] = schema_defaults("collect_env")["max_steps"]
     return {HASHED_NAME.get(name, name): value for name, value in out.items()}
@@ -75,10 +77,37 @@ def _all_schema_defaults() -> dict[str, Any]:  # building the schema takes ~40 m
 ADDED_OFF = ("pull_safety",)
 # The collect keys of scripted games, which an import does not read, as conf/collect/import.yaml sets
 # them (max_steps the schema's): held there in an import's addresses, so that setting one (collect.seed=1)
-# neither imports, preprocesses nor trains again, and addresses made before stay as they were.
+# neither imports, preprocesses nor trains again, and the default import's addresses stay as they were.
 IMPORT_UNREAD = {"seed": 0, "obstacle_counts": [], "max_steps": 1000, "skills": []}
-# Likewise collect_env's map sampling (conf/env/recordings.yaml's values): an import's maps are its files'.
+# Likewise collect_env's map sampling (conf/env/recordings.yaml's values): an import's maps are its
+# files'. An import on another collect_env (env@collect_env=paper) got new addresses by it (session 23).
 IMPORT_UNREAD_ENV = {"n_obstacles": 6, "obstacle_min": 30.0, "obstacle_max": 100.0}
+
+
+def import_held(collect: dict, collect_env: dict | None) -> tuple[dict, dict | None]:
+    """An import's collect and collect_env sections with the keys it does not read held (above),
+    in their own order."""
+    held_env = (
+        None if collect_env is None else {k: IMPORT_UNREAD_ENV.get(k, v) for k, v in collect_env.items()}
+    )
+    return {k: IMPORT_UNREAD.get(k, v) for k, v in collect.items()}, held_env
+
+
+def pull_rules_moved(cfg: DictConfig) -> bool:
+    """Whether ``cfg``'s pull flags simulate a scripted human of other rules than the defaults. Until
+    session 23 the flags read the default rules whatever the human, so these features and models are
+    addressed apart from the ones made then (the default human's, the same as before, keep theirs)."""
+    repr_, collect, human = cfg.get("repr"), cfg.get("collect"), cfg.get("collect_human")
+    if repr_ is None or not repr_.get("pull_safety") or collect is None or human is None:
+        return False
+    if collect.get("source") == "import":  # recorded games' features read the default rules
+        return False
+    step = cfg["collect_env"]["step_size"]
+    rules = resolved_human(
+        OmegaConf.to_container(human, resolve=True) if isinstance(human, DictConfig) else human, step
+    )
+    default = resolved_human(schema_defaults("collect_human"), step)
+    return any(rules[k] != default[k] for k in ("follow_steps", "taut_margin"))
 
 
 def used_repr_options(options: dict) -> dict:

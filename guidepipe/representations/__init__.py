@@ -114,7 +114,7 @@ def from_meta(meta: dict, params: EnvParams) -> Representation:
 def geometry_read(meta: dict) -> dict:
     """``meta``'s geometry, with the human's rules filled in where pull flags were computed before
     they were stored: the defaults (HumanParams), which that code simulated whatever the human."""
-    geometry = dict(meta.get("geometry") or {})
+    geometry = {k: v for k, v in (meta.get("geometry") or {}).items() if v is not None}
     if (meta.get("options") or {}).get("pull_safety"):
         geometry.setdefault("follow_steps", float(HumanParams().follow_steps))
         geometry.setdefault("taut_margin", float(geometry.get("step_size", EnvParams().step_size)) / 4)

@@ -122,9 +122,15 @@ class Geometry:
     step_size: float = 2.0
     wall_margin: float = 0.0
     # the human's rules the pull flags simulate (its follow run, its taut leash); None: the defaults
-    # (HumanParams), which is also what data made before they were stored was computed with
+    # (HumanParams'), which is also what data made before they were stored was computed with
     follow_steps: float | None = None
     taut_margin: float | None = None
+
+    def __post_init__(self) -> None:  # the defaults resolved, so the metadata names the rules
+        if self.follow_steps is None:
+            object.__setattr__(self, "follow_steps", float(HumanParams().follow_steps))
+        if self.taut_margin is None:
+            object.__setattr__(self, "taut_margin", self.step_size / 4)
 
     @classmethod
     def from_params(cls, params: EnvParams) -> Geometry:
@@ -136,12 +142,8 @@ class Geometry:
     def env_params(self) -> EnvParams:
         """EnvParams carrying this geometry and the human's rules (for the renderer and the planners)."""
         env = {k: v for k, v in asdict(self).items() if k not in HUMAN_RULES}
-        rules = {}
-        if self.follow_steps is not None:
-            rules["follow_steps"] = int(self.follow_steps)
-        if self.taut_margin is not None:
-            rules["taut_margin"] = float(self.taut_margin)
-        return EnvParams(**env, human=HumanParams(**rules))
+        rules = HumanParams(follow_steps=int(self.follow_steps), taut_margin=float(self.taut_margin))
+        return EnvParams(**env, human=rules)
 
 
 class Representation:

@@ -202,12 +202,14 @@ def learned_from(cfg: DictConfig) -> dict:
     carried out, so the same training gives the same best.pt however it was launched (`all` or `train`,
     with or without tracking, resumed or not); the run dir's config.yaml keeps the whole command. An
     import's folder is kept as its address spells it (without paths, whose root is the checkout's)."""
-    from guidepipe.data.keys import canonical_input
+    from guidepipe.data.keys import canonical_input, import_held
 
     kept = {s: OmegaConf.to_container(cfg[s], resolve=True) for s in TRAIN_SECTIONS}
     kept["train"] = {k: v for k, v in kept["train"].items() if k not in NOT_HASHED_TRAIN}
     if kept["collect"].get("source") == "import":
         kept["collect"]["path"] = canonical_input(cfg, kept["collect"]["path"])
+        # as the address holds them: collect.seed=5 and 0 are one model, one best.pt's bytes
+        kept["collect"], kept["collect_env"] = import_held(kept["collect"], kept["collect_env"])
     return kept
 
 

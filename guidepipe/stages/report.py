@@ -309,10 +309,12 @@ def _by_agent(runs: dict[str, dict]) -> dict[str, list[list[dict]]]:
 
 def _settings_but_seed(config: dict) -> str:
     """What a training run learned from and how, except its seed: runs equal here are seeds of one agent."""
-    from guidepipe.data.keys import resolved_human, used_repr_options
+    from guidepipe.data.keys import import_held, resolved_human, used_repr_options
     from guidepipe.stages.checkpoints import NOT_HASHED_TRAIN, TRAIN_SECTIONS
 
     kept = {k: config.get(k) for k in TRAIN_SECTIONS if k != "train"}  # what the checkpoint key hashes
+    if isinstance(kept.get("collect"), dict) and kept["collect"].get("source") == "import":
+        kept["collect"], kept["collect_env"] = import_held(kept["collect"], kept.get("collect_env"))
     if isinstance(kept.get("repr"), dict):  # as hashed: a switch newer than a run and off is no setting
         kept["repr"] = used_repr_options(kept["repr"])
     human = kept["collect_human"] or config.get("human")  # checkpoints from before collect_human: its human

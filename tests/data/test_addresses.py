@@ -80,3 +80,27 @@ def test_an_imports_unread_keys_are_held_at_the_values_the_import_config_gives_t
         composed = OmegaConf.to_container(cfg[section], resolve=True)
         assert {k: composed[k] for k in unread} == unread
         assert all(type(composed[k]) is type(v) for k, v in unread.items())
+
+
+def test_pull_flags_of_a_human_with_other_rules_are_addressed_apart_from_the_default_rules(compose_cfg):
+    """Their features moved from the default rules to the human's (session 23); the default human's,
+    a human differing in another way, recorded games, and features without the flags keep their names."""
+    moved = compose_cfg("collect_human.taut_margin=1.0", stage="train")
+    assert keys.sections(moved, ("repr",))["repr"]["pull_rules"] == "collect_human"
+    for same in (
+        (),
+        ("collect_human.taut_margin=0.5",),  # the default, spelt out
+        ("collect_human.epsilon=0.2",),
+        ("collect_human.follow_steps=5", "repr.pull_safety=false"),
+        (*IMPORT, "collect_human.follow_steps=5"),
+    ):
+        assert "pull_rules" not in keys.sections(compose_cfg(*same, stage="train"), ("repr",))["repr"], same
+
+
+def test_an_imports_unread_keys_are_held_in_what_its_model_records_too(compose_cfg):
+    """One address, one best.pt: the config a checkpoint keeps holds them as its address does."""
+    from guidepipe.stages.checkpoints import learned_from
+
+    default = learned_from(compose_cfg(*IMPORT, stage="train"))
+    other = learned_from(compose_cfg(*IMPORT, "collect.seed=5", "collect_env.n_obstacles=2", stage="train"))
+    assert other == default

@@ -38,6 +38,7 @@ CASES = {
     "egocentric": ["repr=egocentric"],
     "pixel": ["repr=pixel"],
     "eval_human_follow_5": ["human.follow_steps=5"],  # the evaluation's human: the data's addresses stay
+    # moved in session 23: the pull flags simulate this human now, not the default rules
     "collect_human_follow_5": ["collect_human.follow_steps=5"],
     "collect_env_paper": ["env@collect_env=paper"],
     "eval_env_recordings": ["env=recordings"],  # the evaluation's env: the data's addresses stay
@@ -168,11 +169,11 @@ GOLDEN = {
     "collect_human_follow_5": {
         "raw": "data/raw/scripted",
         "raw_config_hash": "4125a2c22355",
-        "processed": "data/processed/scripted-lidar-128f6d40af1a",
-        "checkpoint bc": "outputs/checkpoints/bc-lidar-16b5e0029759",
-        "checkpoint afbc-128": "outputs/checkpoints/afbc-w128-lidar-46923efce2c4",
-        "checkpoint afbc-256": "outputs/checkpoints/afbc-w256-lidar-d1c358b00901",
-        "checkpoint afbc-512": "outputs/checkpoints/afbc-w512-lidar-3538a9dccb08",
+        "processed": "data/processed/scripted-lidar-64982116c7fd",
+        "checkpoint bc": "outputs/checkpoints/bc-lidar-a34613f3ccf9",
+        "checkpoint afbc-128": "outputs/checkpoints/afbc-w128-lidar-83f695b447a4",
+        "checkpoint afbc-256": "outputs/checkpoints/afbc-w256-lidar-9130697f08ef",
+        "checkpoint afbc-512": "outputs/checkpoints/afbc-w512-lidar-b3ff9dcb720a",
         "evaluate_cache": "outputs/evaluate/cache/641191659b04",
     },
     "collect_env_paper": {

@@ -122,3 +122,14 @@ def test_metadata_written_before_the_rules_were_stored_reads_as_the_default_rule
     check_compatible(older, meta)  # a model of such data reads the same features as new default data
     with pytest.raises(GuidepipeError, match="follow_steps"):
         check_compatible(older, build(cfg, _human(follow_steps=5)).meta())
+
+
+def test_a_geometry_built_with_its_defaults_names_the_default_rules():
+    from guidepipe.representations.base import Geometry, Options
+    from guidepipe.representations.lidar import Lidar
+
+    geometry = Geometry(width=400.0, height=300.0, radius=5.0, goal_radius=12.5, leash=50.0)
+    rep = Lidar(Options(route=True, pull_safety=True), geometry)
+    assert {"follow_steps": 3.0, "taut_margin": 0.5}.items() <= rep.meta()["geometry"].items()
+    state = _state(*RUN_SCENE)
+    np.testing.assert_array_equal(from_meta(rep.meta(), PARAMS)(state), rep(state))
