@@ -126,13 +126,16 @@ class FieldBatch:
 
     def path(self, pos: np.ndarray, n_nodes: int) -> np.ndarray:
         """(B, n_nodes+1, 2) the planned path from each position's node, following ``next``."""
-        idx = self.node(pos)
-        out = np.empty((pos.shape[0], n_nodes + 1, 2))
-        out[:, 0] = self.points[idx]
+        return self.points[self.path_nodes(pos, n_nodes)]
+
+    def path_nodes(self, pos: np.ndarray, n_nodes: int) -> np.ndarray:
+        """(B, n_nodes+1) the lattice nodes of ``path`` (the nodes first, their points in one gather
+        after: about twice as fast as a gather per step)."""
+        nodes = np.empty((n_nodes + 1, pos.shape[0]), dtype=np.int64)
+        nodes[0] = self.node(pos)
         for k in range(1, n_nodes + 1):
-            idx = self.next[idx]
-            out[:, k] = self.points[idx]
-        return out
+            nodes[k] = self.next[nodes[k - 1]]
+        return nodes.T
 
 
 def plan_batch(
@@ -211,9 +214,11 @@ def _near_the_prefix(
     """The rectangles meeting each game's box of its human and tested path nodes (widened by ``pad``,
     as ``_visible`` widens a segment's), the others masked and the slots cut to the most any game
     keeps; and which games keep one. A game with a non-finite point keeps all of its rectangles."""
-    points = np.where(tested[..., None], path, human[:, None, :])
-    lo = np.minimum(points.min(axis=1), human) - pad
-    hi = np.maximum(points.max(axis=1), human) + pad
+    lo, hi = human - pad, human + pad
+    for c in range(2):  # per coordinate, reduced along the contiguous node axis: several times faster
+        along = path[..., c]
+        lo[:, c] = np.minimum(np.where(tested, along, np.inf).min(axis=1) - pad, lo[:, c])
+        hi[:, c] = np.maximum(np.where(tested, along, -np.inf).max(axis=1) + pad, hi[:, c])
     finite = np.isfinite(lo).all(axis=1) & np.isfinite(hi).all(axis=1)
     near = rects.mask & (
         ((lo[:, 0] < rects.x1) & (hi[:, 0] > rects.x0) & (lo[:, 1] < rects.y1) & (hi[:, 1] > rects.y0))
@@ -247,12 +252,15 @@ def carrot(
     n = human.shape[0]
     reach = params.leash + np.broadcast_to(np.asarray(ahead, dtype=float), (n,))
     n_nodes = int(np.ceil(1.5 * reach.max() / params.step_size)) + 2
-    path = fields.path(human, n_nodes)  # (B, M, 2)
-    m = path.shape[1]
-    # Past the path's end (inside the goal region) aim at the goal centre.
-    ended = np.concatenate([np.zeros((n, 1), bool), np.all(path[:, 1:] == path[:, :-1], axis=2)], axis=1)
-    path = np.where(ended[..., None], goal[:, None, :], path)
-    far = np.linalg.norm(path - human[:, None, :], axis=2) >= reach[:, None]
+    nodes = fields.path_nodes(human, n_nodes)  # (B, M)
+    m = nodes.shape[1]
+    # Past the path's end (inside the goal region) aim at the goal centre: the path stays on its node.
+    ended = np.concatenate([np.zeros((n, 1), bool), nodes[:, 1:] == nodes[:, :-1]], axis=1)
+    path = fields.points[nodes]
+    game, node = np.nonzero(ended)
+    path[game, node] = goal[game]
+    dx, dy = path[..., 0] - human[:, None, 0], path[..., 1] - human[:, None, 1]
+    far = np.sqrt(dx * dx + dy * dy) >= reach[:, None]  # np.linalg.norm's sum, per coordinate
     # Only the nodes up to the first far one decide the carrot: the line of sight of the later ones
     # is not tested (they count as seen, which leaves k below unchanged), half the segment tests.
     first_raw = np.where(far.any(axis=1), np.argmax(far, axis=1), m - 1)
@@ -265,7 +273,7 @@ def carrot(
     game, node = np.nonzero(tested)
     seen = np.ones((n, m), dtype=bool)
     seen[game, node] = _visible(human[game], path[game, node], rects.take(game), los_width)
-    seen = np.cumprod(seen, axis=1).astype(bool)
+    seen = np.logical_and.accumulate(seen, axis=1)
     seen[:, 0] = True
     first_far = np.where(np.any(far & seen, axis=1), np.argmax(far & seen, axis=1), m)
     last_seen = m - 1 - np.argmax(seen[:, ::-1], axis=1)
