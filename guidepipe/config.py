@@ -82,6 +82,7 @@ class AgentConfig:
     greedy: bool = False
     temperature: float = 0.5  # sampling from pi^(1/T): below 1 sharpens the policy (not used when greedy)
     loop_breaking: bool = False
+    pull_shield: bool = False  # learned agents skip robot moves that start an unsafe follow run
     plan: PlanConfig = field(default_factory=PlanConfig)
 
 

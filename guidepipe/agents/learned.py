@@ -13,7 +13,9 @@ agent loaded from Python plays as the README's tables were measured.
 ``greedy=True`` with ``loop_breaking=True`` samples only in games that revisit the same robot and
 human positions within the last few steps (the paper's policy-loop failure), and acts greedily
 elsewhere. With ``repr.history`` the agent remembers the positions of earlier steps, so ``act``
-must be called once per env step.
+must be called once per env step. ``shield_params`` (the env's rules; ``agent.pull_shield``) takes
+the robot moves out of ``pi`` whose taut leash would start an unsafe follow run
+(guidepipe.agents.pull_shield).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from guidepipe.agents.pull_shield import shield, unsafe_moves
 from guidepipe.algos.checkpoint import load_checkpoint
 from guidepipe.algos.device import pick_device
 from guidepipe.algos.networks import make_policy
@@ -47,6 +50,7 @@ class LearnedAgent:
         seed: int = 0,
         name: str = "learned",
         temperature: float = 0.5,
+        shield_params: EnvParams | None = None,
     ) -> None:
         if not temperature > 0:
             raise GuidepipeError(
@@ -58,6 +62,7 @@ class LearnedAgent:
         self.representation = representation
         self.greedy, self.loop_breaking, self.seed, self.name = greedy, loop_breaking, seed, name
         self.temperature = float(temperature)
+        self.shield_params = shield_params  # the rules the pull shield reads; None: no shield
         self.rng = np.random.default_rng(seed)
         self.loop_window: np.ndarray | None = None  # recent positions per game, for loop detection
         self.past = PastPositions(representation.options.history)
@@ -74,8 +79,10 @@ class LearnedAgent:
         seed: int = 0,
         expected: dict | None = None,
         temperature: float = 0.5,
+        pull_shield: bool = False,
     ) -> LearnedAgent:
-        """Load ``best.pt``; with ``expected`` representation metadata, refuse a mismatch."""
+        """Load ``best.pt``; with ``expected`` representation metadata, refuse a mismatch; with
+        ``pull_shield``, shield its moves by the rules in ``params``."""
         from guidepipe.representations import check_compatible
 
         ckpt = load_checkpoint(path)
@@ -94,7 +101,15 @@ class LearnedAgent:
         if ckpt["model"]["filter"] != "none":
             name = f"{name}-{ckpt['model']['critic_width']}"
         agent = cls(
-            policy, representation, device, greedy, loop_breaking, seed, name=name, temperature=temperature
+            policy,
+            representation,
+            device,
+            greedy,
+            loop_breaking,
+            seed,
+            name=name,
+            temperature=temperature,
+            shield_params=params if pull_shield else None,
         )
         dataset = ckpt.get("dataset", {}).get("name", "?")
         collect = ckpt.get("config", {}).get("collect", {}).get("name", "?")
@@ -127,7 +142,10 @@ class LearnedAgent:
                 features[live] = rep(state.take(live), None if past is None else past[live])
         # the network still sees the whole batch: the same shapes give the live rows the same numbers
         obs = torch.from_numpy(np.ascontiguousarray(features)).to(self.device)
-        return torch.softmax(self.policy(obs), dim=1).cpu().numpy().astype(np.float64)
+        probs = torch.softmax(self.policy(obs), dim=1).cpu().numpy().astype(np.float64)
+        if self.shield_params is None:
+            return probs
+        return shield(probs, unsafe_moves(self.shield_params, state))
 
     def act(self, state: State) -> np.ndarray:
         """One action per game; called once per env step (the motion history advances here)."""

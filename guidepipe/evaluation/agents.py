@@ -107,6 +107,7 @@ def _learned_agent(cfg: DictConfig, params: EnvParams, base: str, planned: bool)
         temperature=cfg.agent.temperature,
         loop_breaking=cfg.agent.loop_breaking,
         seed=cfg.evaluate.seed,
+        pull_shield=cfg.agent.pull_shield,
     )
     agent.name = base
     if base not in cfg.agent.checkpoints:  # found by this config: was it trained on today's data?

@@ -42,6 +42,7 @@ from guidepipe.files import atomic_write, atomic_write_text, run_dir
 from guidepipe.progress import plays_progress, step_progress
 from guidepipe.stages.evaluate_cache import (
     SCRIPTED,
+    agent_settings,
     cache_dir,
     cached_rows,
     checkpoint_shas,
@@ -409,6 +410,8 @@ def _write_results(
         "env": cfg.env.name,
         "human": cfg.human.name,
         **played_settings(cfg),
+        # how the agents chose their moves (temperature, pull shield...), as the results' address holds it
+        "agent_settings": agent_settings(cfg, table["agent"]),
         "games": int(cfg.evaluate.games),
         "seed": int(cfg.evaluate.seed),
         "root": evaluation_root(cfg),

@@ -66,6 +66,8 @@ def agent_settings(cfg: DictConfig, names) -> dict:
         "temperature": cfg.agent.temperature,
         "loop_breaking": cfg.agent.loop_breaking,
     }
+    if cfg.agent.pull_shield:  # off, it addresses nothing: results from before it existed stay found
+        settings["pull_shield"] = True
     if any(split_name(split_seed(name)[0])[1] for name in names):
         # results 2: rows with lookahead carry diff_vs_plain; 3: and lookahead_searched/replaced_rate
         settings["plan"] = OmegaConf.to_container(cfg.agent.plan, resolve=True) | {"results": 3}

@@ -196,6 +196,11 @@ def _write_report(cfg: DictConfig, tmp: Path, results: dict, results_path: Path,
             "have 95% intervals from resampling both games and seeds (pigeonhole bootstrap; at least "
             "as wide as if every seed's games were independent games)."
         )
+    if (results.get("agent_settings") or {}).get("pull_shield"):
+        intro += (
+            " Learned agents played with the pull shield (`agent.pull_shield=true`): robot moves whose "
+            "taut leash starts an unsafe follow run were not played."
+        )
     learned = results.get("learned_agents") or {}
     datasets = sorted({source.get("dataset", "?") for source in learned.values()})
     if datasets:

@@ -49,6 +49,9 @@ def test_the_python_defaults_play_as_evaluate_does():
     for signature in (inspect.signature(LearnedAgent), inspect.signature(LearnedAgent.from_checkpoint)):
         assert signature.parameters["greedy"].default is yaml.greedy is AgentConfig.greedy
         assert signature.parameters["temperature"].default == yaml.temperature == AgentConfig.temperature
+    shield = inspect.signature(LearnedAgent.from_checkpoint).parameters["pull_shield"].default
+    assert shield is yaml.pull_shield is AgentConfig.pull_shield is False
+    assert inspect.signature(LearnedAgent).parameters["shield_params"].default is None
 
 
 @pytest.mark.parametrize("history", [0, 2])

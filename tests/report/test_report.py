@@ -665,3 +665,16 @@ def test_a_seed_trained_before_the_pull_flags_existed_is_a_seed_of_the_same_agen
 
     assert _settings_but_seed(config(0)) == _settings_but_seed(config(1, pull_safety=False))
     assert _settings_but_seed(config(0)) != _settings_but_seed(config(1, pull_safety=True))
+
+
+def test_a_report_of_shielded_agents_says_so(compose_cfg, tmp_path, results_file):
+    def intro(settings):
+        results = json.loads(results_file.read_text()) | settings
+        results_file.write_text(json.dumps(results))
+        cfg = compose_cfg(f"report.results={results_file}", "report.dir=outputs/report", stage="report")
+        report.run(cfg, NullTracker())
+        return (tmp_path / "outputs" / "report" / "report.md").read_text()
+
+    assert "pull shield" not in intro({})  # results from before the settings were recorded
+    assert "pull shield" not in intro({"agent_settings": {"temperature": 0.5}})
+    assert "`agent.pull_shield=true`" in intro({"agent_settings": {"pull_shield": True}})
