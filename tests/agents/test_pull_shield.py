@@ -91,7 +91,9 @@ def test_evaluate_with_the_shield_is_addressed_apart_and_says_so(compose_cfg, tm
     off = compose_cfg(*plays, stage="evaluate")
     on = compose_cfg(*plays, "agent.pull_shield=true", stage="evaluate")
     names = dict.fromkeys(["bc"])
-    assert cache_dir(on, names, checkpoint_shas(on, names)) != cache_dir(off, names, checkpoint_shas(off, names))
+    assert cache_dir(on, names, checkpoint_shas(on, names)) != cache_dir(
+        off, names, checkpoint_shas(off, names)
+    )
     evaluate.run(on, NullTracker(), out_dir=tmp_path / "on")
     results = json.loads((tmp_path / "on" / "results.json").read_text())
     assert results["rows"][0]["agent"] == "bc" and results["rows"][0]["games"] == 8
