@@ -90,7 +90,9 @@ def run(cfg: DictConfig, tracker, out_dir: Path | None = None) -> dict:
         if cached is not None:
             try:
                 copy_results(cache, out)
-                _name_sources(out / "results.json", sources, evaluation_root(cfg))
+                _name_sources(
+                    out / "results.json", sources, evaluation_root(cfg), agent_settings(cfg, agents)
+                )
             except BaseException:  # interrupted: no results.csv without its results.json
                 _remove_outputs(out)
                 raise
@@ -382,12 +384,13 @@ def played_settings(cfg: DictConfig) -> dict:
     return {"env_settings": env, "human_settings": human}
 
 
-def _name_sources(path: Path, sources: dict, root: str) -> None:
+def _name_sources(path: Path, sources: dict, root: str, settings: dict) -> None:
     """Reused results name the checkpoints this run was given and its root: the same bytes may lie
     elsewhere (``+agent.checkpoints.bc=`` a copy) and come from another run's data folder, and
-    results stored before the hashes and the root were recorded gain them without being played again."""
+    results stored before the hashes, the root and the agent settings were recorded gain them
+    without being played again."""
     results = json.loads(path.read_text())
-    named = {"learned_agents": sources, "root": root}
+    named = {"learned_agents": sources, "root": root, "agent_settings": settings}
     if any(results.get(key) != value for key, value in named.items()):
         atomic_write_text(path, json.dumps(results | named, indent=2))
 

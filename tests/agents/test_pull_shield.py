@@ -90,6 +90,12 @@ def test_evaluate_with_the_shield_is_addressed_apart_and_says_so(compose_cfg, tm
     plays = (*trained, "agent.agents=[bc]", "evaluate.suites=[1]", "evaluate.games=8", "evaluate.gifs=0")
     off = compose_cfg(*plays, stage="evaluate")
     on = compose_cfg(*plays, "agent.pull_shield=true", stage="evaluate")
+    from guidepipe.evaluation.agents import build_agents
+    from guidepipe.stages.evaluate import env_params
+
+    params = env_params(on.env, on.human)
+    assert build_agents(on, params)["bc"].shield_params == params  # the env's rules, as played
+    assert build_agents(off, params)["bc"].shield_params is None
     names = dict.fromkeys(["bc"])
     assert cache_dir(on, names, checkpoint_shas(on, names)) != cache_dir(
         off, names, checkpoint_shas(off, names)
@@ -98,3 +104,6 @@ def test_evaluate_with_the_shield_is_addressed_apart_and_says_so(compose_cfg, tm
     results = json.loads((tmp_path / "on" / "results.json").read_text())
     assert results["rows"][0]["agent"] == "bc" and results["rows"][0]["games"] == 8
     assert results["agent_settings"]["pull_shield"] is True
+    evaluate.run(on, NullTracker(), out_dir=tmp_path / "again")  # reused from the cache: says so too
+    again = json.loads((tmp_path / "again" / "results.json").read_text())
+    assert again["agent_settings"] == results["agent_settings"] and again["rows"] == results["rows"]
