@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from guidepipe.stages import all_stages
+from guidepipe.stages import all_stages, evaluate
 from guidepipe.tracking import NullTracker
 
 FLOORS = Path(__file__).with_name("floors.json")
@@ -18,7 +18,15 @@ def results(tmp_path_factory, compose_at):
     cfg = compose_at(root, "experiment=regression", stage="all")
     out = all_stages.run(cfg, NullTracker())
     rows = json.loads((Path(out["evaluate"]) / "results.json").read_text())["rows"]
-    return {f"{r['agent']}/{r['suite']}": r for r in rows}
+    results = {f"{r['agent']}/{r['suite']}": r for r in rows}
+    # BC again with the pull shield (agent.pull_shield), on the same games: a few seconds
+    shielded = compose_at(
+        root, "experiment=regression", "agent.agents=[bc]", "agent.pull_shield=true", stage="evaluate"
+    )
+    evaluate.run(shielded, NullTracker(), out_dir=root / "shielded")
+    for r in json.loads((root / "shielded" / "results.json").read_text())["rows"]:
+        results[f"{r['agent']} shielded/{r['suite']}"] = r
+    return results
 
 
 def _write_floors(results: dict) -> None:
@@ -59,4 +67,5 @@ def test_the_floors_mean_something():
     assert floors["bc/0-obs"]["floor"] >= 0.6 and floors["afbc-256/0-obs"]["floor"] >= 0.6
     # ... and the lookahead (agent.plan) is covered where it acts, on the obstacle suite
     assert floors["bc+plan/1-obs"]["floor"] >= 0.6
+    assert floors["bc shielded/1-obs"]["floor"] >= 0.6  # ... and the pull shield (agent.pull_shield)
     assert all(0.0 < f["floor"] <= f["measured"] for f in floors.values())
