@@ -6,7 +6,7 @@ greedy: false  # sample from the policy: measured better than argmax on a valida
 temperature: 0.5  # sample from pi^(1/T): 0.5 beat 1 (and argmax) on the validation seed (docs/results.md)
 loop_breaking: false
 # learned agents do not play a robot move whose taut leash starts the human on an unsafe follow run,
-# unless every move does (guidepipe/agents/pull_shield.py; README "Pull shield"): the robot uses the
+# unless every move does (guidepipe/agents/pull_shield.py; README "Pull shield at inference"): the robot uses the
 # rules at inference, so it is opt-in
 pull_shield: false
 # agents named NAME+plan (bc+plan, afbc-256+plan): the learned agent with lookahead at inference, its

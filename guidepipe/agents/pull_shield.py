@@ -10,7 +10,7 @@ flags (guidepipe.representations.pull_safety), on the env's own rules, for any r
 
 What it assumes, like lookahead (``NAME+plan``): the robot knows the rules and the human's follow run
 at inference, which the paper's learned agents do not; it is opt-in. Unlike lookahead it simulates
-nothing: one test per move and step, about as costly as the flags' features.
+nothing: one test per move and step, about a third of the default features' time per state.
 """
 
 from __future__ import annotations
