@@ -145,7 +145,11 @@ class LearnedAgent:
         probs = torch.softmax(self.policy(obs), dim=1).cpu().numpy().astype(np.float64)
         if self.shield_params is None:
             return probs
-        return shield(probs, unsafe_moves(self.shield_params, state))
+        # the env's rules, not the features' pull flags: those hold the training data's geometry
+        unsafe = np.zeros(probs.shape, dtype=bool)  # a finished game's move is ignored: nothing to test
+        if live.any():
+            unsafe[live] = unsafe_moves(self.shield_params, state if live.all() else state.take(live))
+        return shield(probs, unsafe)
 
     def act(self, state: State) -> np.ndarray:
         """One action per game; called once per env step (the motion history advances here)."""
