@@ -17,9 +17,16 @@ from typing import Any
 
 import numpy as np
 
-from guidepipe.env.params import STAY, EnvParams, HumanParams, State
+from guidepipe.env.params import STAY, EnvParams, State
 from guidepipe.errors import GuidepipeError
-from guidepipe.representations.base import OPTIONAL, SCHEMA_VERSION, Geometry, Options, Representation
+from guidepipe.representations.base import (
+    OPTIONAL,
+    SCHEMA_VERSION,
+    Geometry,
+    Options,
+    Representation,
+    default_human_rules,
+)
 from guidepipe.representations.egocentric import Egocentric
 from guidepipe.representations.lidar import Lidar
 from guidepipe.representations.pixel import Pixel
@@ -116,8 +123,8 @@ def geometry_read(meta: dict) -> dict:
     they were stored: the defaults (HumanParams), which that code simulated whatever the human."""
     geometry = {k: v for k, v in (meta.get("geometry") or {}).items() if v is not None}
     if (meta.get("options") or {}).get("pull_safety"):
-        geometry.setdefault("follow_steps", float(HumanParams().follow_steps))
-        geometry.setdefault("taut_margin", float(geometry.get("step_size", EnvParams().step_size)) / 4)
+        step_size = geometry.get("step_size", EnvParams().step_size)
+        geometry = {**default_human_rules(step_size), **geometry}
     return geometry
 
 

@@ -35,6 +35,12 @@ OPTIONAL = ("history", "human_clearance", "route", "pull_safety")
 HUMAN_RULES = ("follow_steps", "taut_margin")
 
 
+def default_human_rules(step_size: float) -> dict[str, float]:
+    """HUMAN_RULES at HumanParams' defaults on an env of ``step_size`` (EnvParams resolves the margin)."""
+    params = EnvParams(step_size=float(step_size))
+    return {"follow_steps": float(params.human.follow_steps), "taut_margin": float(params.taut_margin)}
+
+
 @dataclass(frozen=True)
 class Options:
     """The ``repr`` config section (guidepipe.config.ReprConfig) minus the name."""
@@ -127,10 +133,9 @@ class Geometry:
     taut_margin: float | None = None
 
     def __post_init__(self) -> None:  # the defaults resolved, so the metadata names the rules
-        if self.follow_steps is None:
-            object.__setattr__(self, "follow_steps", float(HumanParams().follow_steps))
-        if self.taut_margin is None:
-            object.__setattr__(self, "taut_margin", self.step_size / 4)
+        for key, value in default_human_rules(self.step_size).items():
+            if getattr(self, key) is None:
+                object.__setattr__(self, key, value)
 
     @classmethod
     def from_params(cls, params: EnvParams) -> Geometry:
